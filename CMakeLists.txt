@@ -1,0 +1,105 @@
+cmake_minimum_required(VERSION 3.25)
+project(penumbra VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(PENUMBRA_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(PENUMBRA_BUILD_BENCHMARKS "Build the Google Benchmark target" ON)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+endif()
+
+# Order matters: CGAL appends its own Find modules to CMAKE_MODULE_PATH, so
+# everything that has a CONFIG package is found first (TOOLCHAIN.md pitfall 1).
+find_package(TBB CONFIG REQUIRED)
+find_package(embree 3 REQUIRED)
+find_package(OpenMesh CONFIG REQUIRED)
+find_package(OpenEXR 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(tinyobjloader REQUIRED)
+find_package(PNG REQUIRED)
+find_package(fmt REQUIRED)
+set(CGAL_DO_NOT_WARN_ABOUT_CMAKE_BUILD_TYPE TRUE)
+find_package(CGAL REQUIRED)
+
+set(PENUMBRA_WARNINGS -Wall -Wextra -Wpedantic -Wdouble-promotion -Wfloat-conversion)
+
+# --- core library: everything but meshing --------------------------------------
+file(GLOB_RECURSE PENUMBRA_CORE_SOURCES CONFIGURE_DEPENDS
+  ${CMAKE_SOURCE_DIR}/src/*.cpp)
+list(FILTER PENUMBRA_CORE_SOURCES EXCLUDE REGEX "/src/(cli|pipeline)/")
+add_library(penumbra_core STATIC ${PENUMBRA_CORE_SOURCES})
+target_include_directories(penumbra_core PUBLIC ${CMAKE_SOURCE_DIR}/src)
+target_compile_options(penumbra_core PRIVATE ${PENUMBRA_WARNINGS})
+target_compile_definitions(penumbra_core PUBLIC PENUMBRA_VERSION="${PROJECT_VERSION}")
+target_link_libraries(penumbra_core
+  PUBLIC TBB::tbb fmt::fmt
+  PRIVATE embree OpenMeshCore OpenEXR::OpenEXR PNG::PNG nlohmann_json::nlohmann_json
+          tinyobjloader::tinyobjloader_double)
+# OpenMesh's Property.hh trips -Wmaybe-uninitialized in GCC 12 (TOOLCHAIN.md pitfall 9).
+set_source_files_properties(${CMAKE_SOURCE_DIR}/src/io/ply.cpp PROPERTIES
+  COMPILE_OPTIONS -Wno-maybe-uninitialized)
+
+# --- meshing library: the only place that includes CGAL ------------------------
+file(GLOB_RECURSE PENUMBRA_MESHING_SOURCES CONFIGURE_DEPENDS
+  ${CMAKE_SOURCE_DIR}/meshing/*.cpp)
+add_library(penumbra_meshing STATIC ${PENUMBRA_MESHING_SOURCES})
+target_include_directories(penumbra_meshing PUBLIC ${CMAKE_SOURCE_DIR})
+target_compile_options(penumbra_meshing PRIVATE ${PENUMBRA_WARNINGS})
+target_link_libraries(penumbra_meshing PUBLIC penumbra_core PRIVATE CGAL::CGAL)
+
+# --- the pipeline: stages strung together, shared by the CLI, tests and benchmarks
+file(GLOB PENUMBRA_PIPELINE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/pipeline/*.cpp)
+add_library(penumbra_pipeline STATIC ${PENUMBRA_PIPELINE_SOURCES})
+target_compile_options(penumbra_pipeline PRIVATE ${PENUMBRA_WARNINGS})
+target_link_libraries(penumbra_pipeline PUBLIC penumbra_meshing penumbra_core
+                      PRIVATE nlohmann_json::nlohmann_json)
+
+# --- the executable -------------------------------------------------------------
+file(GLOB PENUMBRA_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/cli/*.cpp)
+add_executable(penumbra ${PENUMBRA_CLI_SOURCES})
+target_compile_options(penumbra PRIVATE ${PENUMBRA_WARNINGS})
+target_link_libraries(penumbra PRIVATE penumbra_pipeline CLI11::CLI11
+                      nlohmann_json::nlohmann_json)
+
+# --- tests ------------------------------------------------------------------------
+if(PENUMBRA_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  file(GLOB_RECURSE PENUMBRA_TEST_SOURCES CONFIGURE_DEPENDS
+    ${CMAKE_SOURCE_DIR}/tests/*.cpp)
+  add_executable(penumbra_tests ${PENUMBRA_TEST_SOURCES})
+  target_include_directories(penumbra_tests PRIVATE ${CMAKE_SOURCE_DIR}/tests)
+  target_compile_options(penumbra_tests PRIVATE ${PENUMBRA_WARNINGS})
+  target_compile_definitions(penumbra_tests PRIVATE
+    PENUMBRA_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+    PENUMBRA_EXE="$<TARGET_FILE:penumbra>")
+  target_link_libraries(penumbra_tests PRIVATE penumbra_pipeline
+                        GTest::gtest_main OpenMeshCore OpenEXR::OpenEXR
+                        nlohmann_json::nlohmann_json)
+  add_dependencies(penumbra_tests penumbra)
+  gtest_discover_tests(penumbra_tests DISCOVERY_MODE PRE_TEST
+                       WORKING_DIRECTORY ${CMAKE_BINARY_DIR} PROPERTIES TIMEOUT 900)
+endif()
+
+# --- benchmarks --------------------------------------------------------------------
+if(PENUMBRA_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+  file(GLOB PENUMBRA_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tools/bench/*.cpp)
+  if(PENUMBRA_BENCH_SOURCES)
+    add_executable(penumbra_bench ${PENUMBRA_BENCH_SOURCES})
+    target_compile_definitions(penumbra_bench PRIVATE PENUMBRA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+    target_link_libraries(penumbra_bench PRIVATE penumbra_pipeline
+                          benchmark::benchmark)
+  endif()
+endif()

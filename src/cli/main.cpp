@@ -1,0 +1,259 @@
+// penumbra: the command line (DESIGN.md §4). A thin layer over the pipeline;
+// the only place that turns exceptions into exit codes.
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+#include <tbb/global_control.h>
+
+#include "io/image.h"
+#include "io/ply.h"
+#include "pipeline/pipeline.h"
+#include "render/path_tracer.h"
+#include "scene/obj_loader.h"
+#include "util/error.h"
+#include "util/log.h"
+
+namespace penumbra {
+namespace {
+
+struct CommonOptions {
+  int threads = 0;
+  bool quiet = false;
+  std::string log_level = "info";
+};
+
+struct MeshCli {
+  std::string mesh = "uniform";
+  std::string solver = "shooting";
+  MeshCommandOptions opt;
+  std::string report;
+};
+
+void add_common(CLI::App& app, CommonOptions& c) {
+  app.add_option("--threads", c.threads, "worker threads (0: all cores)")->check(CLI::NonNegativeNumber);
+  app.add_flag("--quiet", c.quiet, "no progress or info on stderr (warnings and errors still)");
+  app.add_option("--log-level", c.log_level, "error|warning|info|debug")
+      ->check(CLI::IsMember({"error", "warning", "info", "debug"}));
+}
+
+void add_mesh_options(CLI::App& app, MeshCli& m) {
+  app.add_option("--mesh", m.mesh, "mesher: uniform (discontinuity: not in this build yet)")
+      ->check(CLI::IsMember({"discontinuity", "uniform"}));
+  app.add_option("--max-edge", m.opt.max_edge, "longest element edge, scene units (default: size/24)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--bounces", m.opt.solver.bounces, "indirect bounces (0: emission + direct only; default: converge)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--tolerance", m.opt.solver.tolerance, "stop at this relative unshot energy")
+      ->check(CLI::Range(1e-12, 1.0));
+  app.add_option("--solver", m.solver, "shooting (progressive refinement) or gathering (Gauss-Seidel)")
+      ->check(CLI::IsMember({"shooting", "gathering"}));
+  app.add_option("--light-samples", m.opt.direct.light_samples,
+                 "shadow rays per vertex and light where it may be occluded")
+      ->check(CLI::Range(1, 1 << 20));
+  app.add_option("--visibility-samples", m.opt.solver.visibility_samples,
+                 "shadow rays per element pair where it may be occluded")
+      ->check(CLI::Range(1, 1024));
+  app.add_option("--report", m.report, "write the run's report as JSON");
+}
+
+MeshCommandOptions finish(MeshCli& m) {
+  m.opt.mesh = m.mesh == "uniform" ? MeshMethod::uniform : MeshMethod::discontinuity;
+  m.opt.solver.method = m.solver == "gathering" ? SolverMethod::gathering : SolverMethod::shooting;
+  return m.opt;
+}
+
+void apply_common(const CommonOptions& c) {
+  set_quiet(c.quiet);
+  const LogLevel level = c.log_level == "error"     ? LogLevel::error
+                         : c.log_level == "warning" ? LogLevel::warning
+                         : c.log_level == "debug"   ? LogLevel::debug
+                                                    : LogLevel::info;
+  set_log_level(level);
+}
+
+bool is_ply(const std::string& path) {
+  auto ext = std::filesystem::path(path).extension().string();
+  for (auto& ch : ext) ch = char(std::tolower(static_cast<unsigned char>(ch)));
+  return ext == ".ply";
+}
+
+void require_readable(const std::string& path) {
+  if (!std::filesystem::is_regular_file(path)) throw InputError(path, 0, "no such file");
+}
+
+ReportInput report_of(const LitScene& lit, const std::string& command, int threads) {
+  ReportInput r;
+  r.lit = &lit;
+  r.timings = lit.timings;
+  r.polygons = lit.scene.polygons.size();
+  r.vertices = lit.mesh.vertex_count();
+  r.elements = lit.mesh.triangle_count();
+  r.command = command;
+  r.scene_path = lit.scene.path;
+  r.threads = threads;
+  return r;
+}
+
+int cmd_mesh(const std::string& scene_path, const std::string& out, MeshCli& m, const CommonOptions& c) {
+  Timer total;
+  require_readable(scene_path);
+  LitScene lit = run_mesh_stage(scene_path, finish(m));
+  std::vector<Rgb> radiance;
+  for (const Rgb& b : lit.mesh.radiosity) radiance.push_back(b * float(1.0 / kPi));
+  PlyWriteOptions po;
+  po.exposure = auto_exposure(radiance);
+  write_ply(out, lit.mesh, polygon_obj_faces(lit.scene), po);
+  lit.timings.total = total.seconds();
+  if (!m.report.empty()) write_report(m.report, report_of(lit, "mesh", c.threads));
+  log_info("wrote {}", out);
+  return 0;
+}
+
+struct RenderCli {
+  std::string png, camera, lit_out;
+  int width = 0, height = 0, spp = 4;
+  double exposure = 0;
+};
+
+void write_images(const std::string& exr, const RenderCli& r, const Image& img) {
+  write_exr(exr, img);
+  log_info("wrote {}", exr);
+  if (!r.png.empty()) {
+    write_png(r.png, img, r.exposure > 0 ? r.exposure : auto_exposure(img.pixels));
+    log_info("wrote {}", r.png);
+  }
+}
+
+int cmd_render(const std::string& input, const std::string& out, MeshCli& m, const RenderCli& r,
+               const CommonOptions& c) {
+  Timer total;
+  require_readable(input);
+  const CameraSpec cam = resolve_camera(input, r.camera, r.width, r.height);
+  if (is_ply(input)) {  // a walkthrough: re-render the preprocessed mesh, no solve
+    Timings t;
+    Timer load;
+    Mesh mesh = read_ply(input);
+    t.load = load.seconds();
+    const Image img = render_lit_mesh(mesh, cam, r.spp, &t.render);
+    write_images(out, r, img);
+    t.total = total.seconds();
+    if (!m.report.empty()) {
+      ReportInput ri;
+      ri.timings = t;
+      ri.vertices = mesh.vertex_count();
+      ri.elements = mesh.triangle_count();
+      ri.command = "render";
+      ri.scene_path = input;
+      ri.threads = c.threads;
+      write_report(m.report, ri);
+    }
+    return 0;
+  }
+  LitScene lit = run_mesh_stage(input, finish(m));
+  const Image img = render_lit_mesh(lit.mesh, cam, r.spp, &lit.timings.render);
+  write_images(out, r, img);
+  if (!r.lit_out.empty()) write_ply(r.lit_out, lit.mesh, polygon_obj_faces(lit.scene));
+  lit.timings.total = total.seconds();
+  if (!m.report.empty()) write_report(m.report, report_of(lit, "render", c.threads));
+  return 0;
+}
+
+int cmd_reference(const std::string& input, const std::string& out, const RenderCli& r,
+                  PathTracerOptions pt) {
+  require_readable(input);
+  const CameraSpec cam = resolve_camera(input, r.camera, r.width, r.height);
+  const Scene scene = load_obj(input);
+  const auto bvh = build_scene_visibility(scene);
+  pt.spp = r.spp;
+  const Image img = path_trace(scene, *bvh, PinholeCamera(cam, cam.width, cam.height), pt);
+  write_images(out, r, img);
+  return 0;
+}
+
+int cmd_compare(const std::string& a, const std::string& b) {
+  const Image ia = read_exr(a), ib = read_exr(b);
+  if (ia.width != ib.width || ia.height != ib.height)
+    throw InputError(a, 0, fmt::format("is {}x{} but {} is {}x{}", ia.width, ia.height, b, ib.width, ib.height));
+  std::printf("mean_relative_error %.6f\n", mean_relative_error(ia, ib));
+  return 0;
+}
+
+int run(int argc, char** argv) {
+  CLI::App app{"Penumbra: discontinuity-meshing radiosity preprocessor"};
+  app.set_version_flag("--version", std::string("penumbra ") + PENUMBRA_VERSION);
+  app.require_subcommand(1);
+  CommonOptions common;
+  MeshCli mesh_cli;
+  RenderCli render_cli;
+  PathTracerOptions pt;
+  std::string input, output, other;
+
+  auto* mesh = app.add_subcommand("mesh", "mesh and solve a scene, write the lit mesh (PLY)");
+  mesh->add_option("scene", input, "SCENE.obj")->required();
+  mesh->add_option("-o,--output", output, "LIT.ply")->required();
+  add_mesh_options(*mesh, mesh_cli);
+  add_common(*mesh, common);
+
+  auto* render = app.add_subcommand("render", "full pipeline (SCENE.obj) or re-render (LIT.ply) to an image");
+  render->add_option("input", input, "SCENE.obj or LIT.ply")->required();
+  render->add_option("-o,--output", output, "IMAGE.exr (linear radiance)")->required();
+  render->add_option("--png", render_cli.png, "also write a tone-mapped sRGB PNG");
+  render->add_option("--camera", render_cli.camera, "camera JSON (default: SCENE.camera.json)");
+  render->add_option("--width", render_cli.width, "image width")->check(CLI::Range(1, 16384));
+  render->add_option("--height", render_cli.height, "image height")->check(CLI::Range(1, 16384));
+  render->add_option("--spp", render_cli.spp, "samples per pixel (stratified)")->check(CLI::Range(1, 65536));
+  render->add_option("--exposure", render_cli.exposure, "PNG exposure (default: automatic)")->check(CLI::PositiveNumber);
+  render->add_option("--lit-mesh", render_cli.lit_out, "also write the lit mesh (PLY)");
+  add_mesh_options(*render, mesh_cli);
+  add_common(*render, common);
+
+  auto* ref = app.add_subcommand("reference", "path-traced reference image of a diffuse scene");
+  ref->add_option("scene", input, "SCENE.obj")->required();
+  ref->add_option("-o,--output", output, "REF.exr")->required();
+  ref->add_option("--png", render_cli.png, "also write a tone-mapped sRGB PNG");
+  ref->add_option("--camera", render_cli.camera, "camera JSON (default: SCENE.camera.json)");
+  ref->add_option("--width", render_cli.width, "image width")->check(CLI::Range(1, 16384));
+  ref->add_option("--height", render_cli.height, "image height")->check(CLI::Range(1, 16384));
+  ref->add_option("--spp", render_cli.spp, "samples per pixel")->check(CLI::Range(1, 1 << 24));
+  ref->add_option("--seed", pt.seed, "random seed");
+  ref->add_option("--exposure", render_cli.exposure, "PNG exposure (default: automatic)")->check(CLI::PositiveNumber);
+  add_common(*ref, common);
+
+  auto* cmp = app.add_subcommand("compare", "mean relative error of A.exr against reference B.exr");
+  cmp->add_option("a", input, "A.exr")->required();
+  cmp->add_option("reference", other, "B.exr")->required();
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? 0 : 2;
+  }
+  apply_common(common);
+  std::unique_ptr<tbb::global_control> threads;
+  if (common.threads > 0)
+    threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
+                                                    std::size_t(common.threads));
+  if (*mesh) return cmd_mesh(input, output, mesh_cli, common);
+  if (*render) return cmd_render(input, output, mesh_cli, render_cli, common);
+  if (*ref) return cmd_reference(input, output, render_cli, pt);
+  return cmd_compare(input, other);
+}
+
+}  // namespace
+}  // namespace penumbra
+
+int main(int argc, char** argv) {
+  try {
+    return penumbra::run(argc, argv);
+  } catch (const penumbra::InputError& e) {
+    std::fprintf(stderr, "penumbra: %s\n", e.what());
+    return 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "penumbra: %s\n", e.what());
+    return 1;
+  }
+}

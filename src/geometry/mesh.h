@@ -1,0 +1,32 @@
+// The mesh that flows from meshing through the solver to output and render:
+// plain arrays, triangles only. Every vertex belongs to one scene polygon, so
+// vertices on an edge shared by two polygons are duplicated (their positions
+// are bitwise equal when the mesh is conforming) and can carry different values.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "geometry/color.h"
+#include "geometry/vec.h"
+
+namespace penumbra {
+
+struct Mesh {
+  std::vector<Vec3> positions;
+  std::vector<int> vertex_polygon;           // scene polygon of each vertex
+  std::vector<std::array<int, 3>> triangles; // counter-clockwise seen from the front
+  std::vector<int> triangle_polygon;         // scene polygon of each triangle
+  std::vector<Rgb> radiosity;                // per vertex, B in W/m^2 (empty until solved)
+
+  std::size_t vertex_count() const { return positions.size(); }
+  std::size_t triangle_count() const { return triangles.size(); }
+  double triangle_area(std::size_t t) const;
+  Vec3 triangle_centroid(std::size_t t) const;
+  Vec3 triangle_normal(std::size_t t) const;  // unit
+  /// Appends `other`, offsetting its indices.
+  void append(const Mesh& other);
+};
+
+}  // namespace penumbra

@@ -1,0 +1,42 @@
+// Images: linear radiance in float RGB, written as EXR (linear) and PNG (sRGB).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "geometry/color.h"
+
+namespace penumbra {
+
+struct Image {
+  int width = 0, height = 0;
+  std::vector<Rgb> pixels;  // row-major, top row first
+  Image() = default;
+  Image(int w, int h) : width(w), height(h), pixels(std::size_t(w) * std::size_t(h)) {}
+  Rgb& at(int x, int y) { return pixels[std::size_t(y) * std::size_t(width) + std::size_t(x)]; }
+  const Rgb& at(int x, int y) const {
+    return pixels[std::size_t(y) * std::size_t(width) + std::size_t(x)];
+  }
+};
+
+/// 32-bit float RGB EXR, ZIP compressed, written atomically. Throws RunError
+/// on failure or when a pixel is NaN or Inf.
+void write_exr(const std::string& path, const Image& image);
+/// Reads the R, G, B channels of an EXR (any pixel type). Throws InputError.
+Image read_exr(const std::string& path);
+
+/// sRGB transfer of a linear value in [0, 1].
+double linear_to_srgb(double v);
+/// 8-bit sRGB of linear radiance × exposure, clamped.
+unsigned char tonemap_channel(double radiance, double exposure);
+/// Exposure that maps the 99th percentile of pixel luminance to 1 (1 for a black image).
+double auto_exposure(const std::vector<Rgb>& radiance);
+
+/// 8-bit sRGB PNG of the image × exposure, written atomically.
+void write_png(const std::string& path, const Image& image, double exposure);
+
+/// Mean relative error (relative L1): sum |a - b| / sum |b| over pixels and
+/// channels. The image-comparison metric used throughout (README).
+double mean_relative_error(const Image& a, const Image& reference);
+
+}  // namespace penumbra

@@ -1,0 +1,135 @@
+// sRGB tone mapping, 8-bit PNG output (libpng) and the image-comparison metric.
+#include <png.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <csetjmp>
+#include <cstdio>
+#include <cstring>
+
+#include "io/atomic_file.h"
+#include "io/image.h"
+#include "util/error.h"
+
+namespace penumbra {
+
+double linear_to_srgb(double v) {
+  if (!(v > 0)) return 0;  // also NaN
+  if (v >= 1) return 1;
+  return v <= 0.0031308 ? 12.92 * v : 1.055 * std::pow(v, 1 / 2.4) - 0.055;
+}
+
+unsigned char tonemap_channel(double radiance, double exposure) {
+  return static_cast<unsigned char>(std::lround(255 * linear_to_srgb(radiance * exposure)));
+}
+
+/// Nearest-rank 99th percentile of the finite luminances. When fewer than 1 %
+/// of the pixels are lit the percentile is 0; the brightest pixel is used then,
+/// so a small light on black still gets exposed.
+double auto_exposure(const std::vector<Rgb>& radiance) {
+  std::vector<double> lum;
+  lum.reserve(radiance.size());
+  for (const Rgb& c : radiance)
+    if (c.finite()) lum.push_back(std::max(0.0, double(c.luminance())));
+  if (lum.empty()) return 1;
+  const std::size_t k = std::size_t(std::ceil(0.99 * double(lum.size()))) - 1;
+  std::nth_element(lum.begin(), lum.begin() + std::ptrdiff_t(k), lum.end());
+  double level = lum[k];
+  if (!(level > 0)) level = *std::max_element(lum.begin(), lum.end());
+  return level > 0 ? 1 / level : 1;
+}
+
+namespace {
+
+struct PngError {
+  std::jmp_buf jump;
+  char message[256] = "";
+};
+
+void on_png_error(png_structp png, png_const_charp message) {
+  auto* err = static_cast<PngError*>(png_get_error_ptr(png));
+  std::snprintf(err->message, sizeof err->message, "%s", message);
+  std::longjmp(err->jump, 1);
+}
+
+void on_png_warning(png_structp, png_const_charp) {}
+
+/// Encodes `rgb` (3 bytes per pixel, rows top first) into `file`. Returns an
+/// empty string on success. Only trivially destructible locals live here,
+/// because libpng reports errors with longjmp.
+std::string encode_png(FILE* file, int width, int height, const unsigned char* rgb) {
+  PngError err;
+  png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &err, on_png_error, on_png_warning);
+  if (!png) return "out of memory";
+  png_infop info = png_create_info_struct(png);
+  if (!info) {
+    png_destroy_write_struct(&png, nullptr);
+    return "out of memory";
+  }
+  if (setjmp(err.jump)) {
+    png_destroy_write_struct(&png, &info);
+    return err.message;
+  }
+  png_init_io(png, file);
+  png_set_IHDR(png, info, png_uint_32(width), png_uint_32(height), 8, PNG_COLOR_TYPE_RGB, PNG_INTERLACE_NONE,
+               PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+  png_set_sRGB_gAMA_and_cHRM(png, info, PNG_sRGB_INTENT_PERCEPTUAL);
+  png_write_info(png, info);
+  for (int y = 0; y < height; ++y) png_write_row(png, rgb + std::size_t(y) * std::size_t(width) * 3);
+  png_write_end(png, info);
+  png_destroy_write_struct(&png, &info);
+  return {};
+}
+
+void write_png_file(const std::string& path, const std::string& tmp, int width, int height,
+                    const std::vector<unsigned char>& rgb) {
+  FILE* file = std::fopen(tmp.c_str(), "wb");
+  if (!file) throw RunError(path + ": cannot open " + tmp + ": " + std::strerror(errno));
+  std::string error = encode_png(file, width, height, rgb.data());
+  // A full disk shows up as a stream error or a failing fclose, not in libpng.
+  if (error.empty() && (std::fflush(file) != 0 || std::ferror(file))) error = std::strerror(errno);
+  if (std::fclose(file) != 0 && error.empty()) error = std::strerror(errno);
+  if (!error.empty()) throw RunError(path + ": PNG write failed: " + error);
+}
+
+void check_image(const std::string& path, const Image& image) {
+  if (image.width <= 0 || image.height <= 0)
+    throw RunError(path + ": cannot write an empty image (" + std::to_string(image.width) + "x" +
+                   std::to_string(image.height) + ")");
+  if (image.pixels.size() != std::size_t(image.width) * std::size_t(image.height))
+    throw RunError(path + ": image has " + std::to_string(image.pixels.size()) + " pixels, expected " +
+                   std::to_string(image.width) + "x" + std::to_string(image.height));
+}
+
+}  // namespace
+
+void write_png(const std::string& path, const Image& image, double exposure) {
+  check_image(path, image);
+  std::vector<unsigned char> rgb(image.pixels.size() * 3);
+  for (std::size_t i = 0; i < image.pixels.size(); ++i)
+    for (int c = 0; c < 3; ++c) rgb[3 * i + std::size_t(c)] = tonemap_channel(image.pixels[i][c], exposure);
+  write_atomically(
+      path, [&](const std::string& tmp) { write_png_file(path, tmp, image.width, image.height, rgb); });
+}
+
+/// Relative L1 error. When the reference is all zero the result is 0 if `a`
+/// is too and +inf otherwise.
+double mean_relative_error(const Image& a, const Image& reference) {
+  if (a.width != reference.width || a.height != reference.height ||
+      a.pixels.size() != reference.pixels.size())
+    throw RunError("mean_relative_error: image sizes differ (" + std::to_string(a.width) + "x" +
+                   std::to_string(a.height) + " vs " + std::to_string(reference.width) + "x" +
+                   std::to_string(reference.height) + ")");
+  double diff = 0, norm = 0;
+  for (std::size_t i = 0; i < a.pixels.size(); ++i) {
+    for (int c = 0; c < 3; ++c) {
+      diff += std::abs(double(a.pixels[i][c]) - double(reference.pixels[i][c]));
+      norm += std::abs(double(reference.pixels[i][c]));
+    }
+  }
+  if (norm == 0) return diff == 0 ? 0 : HUGE_VAL;
+  return diff / norm;
+}
+
+}  // namespace penumbra

@@ -1,0 +1,54 @@
+// The report JSON of DESIGN.md §6 (fixed keys; extra keys are additions).
+#include <nlohmann/json.hpp>
+
+#include "io/atomic_file.h"
+#include "pipeline/pipeline.h"
+
+namespace penumbra {
+namespace {
+
+nlohmann::json rgb(const RgbD& c) { return {c.r, c.g, c.b}; }
+
+nlohmann::json timings(const Timings& t) {
+  return {{"load", t.load}, {"mesh", t.mesh}, {"direct", t.direct},
+          {"solve", t.solve}, {"render", t.render}, {"total", t.total}};
+}
+
+}  // namespace
+
+void write_report(const std::string& path, const ReportInput& in) {
+  nlohmann::json j;
+  j["penumbra_version"] = PENUMBRA_VERSION;
+  j["command"] = in.command;
+  j["scene"] = in.scene_path;
+  j["threads"] = in.threads;
+  j["timings_s"] = timings(in.timings);
+  nlohmann::json counts = {{"polygons", in.polygons}, {"lights", 0}, {"elements", in.elements},
+                           {"vertices", in.vertices}, {"rays", 0},
+                           {"discontinuities", {{"d0", 0}, {"d1", 0}, {"d2", 0}}},
+                           {"pairs", {{"total", 0}, {"culled", 0}, {"unoccluded", 0},
+                                      {"partial", 0}, {"umbra", 0}}}};
+  nlohmann::json solver = {{"method", "none"}, {"iterations", 0}, {"residual", 0.0},
+                           {"emitted", 0.0}, {"absorbed", 0.0}};
+  if (const LitScene* lit = in.lit) {
+    counts["lights"] = lit->scene.lights.size();
+    counts["rays"] = lit->rays;
+    counts["pairs"] = {{"total", lit->pairs.total}, {"culled", lit->pairs.culled},
+                       {"unoccluded", lit->pairs.unoccluded}, {"partial", lit->pairs.partial},
+                       {"umbra", lit->pairs.umbra}};
+    const SolveResult& s = lit->solve;
+    // Powers in W, as the mean over the three channels; per channel beside.
+    solver = {{"method", s.method}, {"iterations", s.iterations}, {"residual", s.residual},
+              {"emitted", s.emitted.mean()}, {"absorbed", s.absorbed.mean()},
+              {"escaped", s.escaped.mean()}, {"emitted_rgb", rgb(s.emitted)},
+              {"absorbed_rgb", rgb(s.absorbed)}, {"escaped_rgb", rgb(s.escaped)},
+              {"form_factor_matrix_stored", s.matrix_stored}};
+    j["mesh"] = {{"method", lit->mesh_method}, {"max_edge", lit->max_edge}};
+    j["warnings"] = lit->warnings;
+  }
+  j["counts"] = counts;
+  j["solver"] = solver;
+  write_file_atomically(path, j.dump(2) + "\n");
+}
+
+}  // namespace penumbra

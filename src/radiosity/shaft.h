@@ -1,0 +1,69 @@
+// Which polygon pairs need shadow work: back-face culling and shaft culling
+// (Haines & Wallace 1991, "Shaft culling for efficient ray-cast radiosity").
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "geometry/polygon.h"
+
+namespace penumbra {
+
+struct Scene;
+
+enum class PairClass : std::uint8_t {
+  culled,      // back-facing or out of reach: no energy is exchanged
+  unoccluded,  // nothing can block it: exact factor, no shadow rays
+  partial,     // some polygon lies in the shaft: shadow work needed
+  umbra,       // fully hidden (set by the discontinuity mesher when it proves it)
+};
+
+/// The convex hull of two polygons as a set of planes, each keeping the hull
+/// on its non-negative side; plus the hull's bounding box.
+struct Shaft {
+  std::vector<Plane> planes;
+  Bounds3 box;
+  /// True when the box `b` lies wholly outside one plane, touching it at
+  /// most (within tol): it cannot meet the shaft's interior.
+  bool excludes(const Bounds3& b, double tol) const;
+  /// True when every vertex of the polygon is outside one plane or on it
+  /// (within tol). A polygon that only touches the shaft's boundary, like a
+  /// wall meeting the floor at their shared edge, blocks no ray inside it.
+  bool excludes(std::span<const Vec3> poly, double tol) const;
+};
+
+Shaft make_shaft(std::span<const Vec3> a, std::span<const Vec3> b, double tol);
+
+/// Culled when the receiver lies wholly behind the source's plane or the
+/// source wholly behind the receiver's plane (both emit and receive on the
+/// front side only), within `tol`.
+bool pair_faces_away(const Scene& scene, int source, int receiver, double tol);
+
+/// Classifies one (source, receiver) polygon pair. Fills `occluders` (when
+/// given) with the polygons that may block it.
+PairClass classify_pair(const Scene& scene, int source, int receiver,
+                        std::vector<int>* occluders = nullptr);
+
+/// Classes of every polygon pair, computed once; source-major.
+class PairTable {
+ public:
+  /// Computes all pairs when the scene has at most `max_polygons` polygons;
+  /// beyond that, pairs not involving a light are classified lazily as
+  /// "partial" when they do not face away (rays are then always cast).
+  explicit PairTable(const Scene& scene, std::size_t max_polygons = 128);
+  PairClass operator()(int source, int receiver) const;
+  struct Counts {
+    std::size_t total = 0, culled = 0, unoccluded = 0, partial = 0, umbra = 0;
+  };
+  /// Counts over the (light, receiver) pairs, as the report wants them.
+  Counts light_pair_counts() const;
+
+ private:
+  const Scene* scene_;
+  std::size_t n_;
+  bool full_;
+  std::vector<PairClass> table_;  // n*n when full_, else lights x n
+  std::vector<int> light_row_;    // polygon -> row in table_ when !full_, -1 otherwise
+};
+
+}  // namespace penumbra

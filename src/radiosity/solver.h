@@ -1,0 +1,67 @@
+// Direct light at the mesh vertices and the radiosity solve on its elements.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "geometry/color.h"
+
+namespace penumbra {
+
+struct Scene;
+struct Mesh;
+class Visibility;
+class PairTable;
+
+struct DirectOptions {
+  /// Stratified shadow rays per (vertex, light) when the pair may be occluded.
+  int light_samples = 64;
+};
+
+/// Irradiance H (W/m^2) at every mesh vertex from every light: exact analytic
+/// factor for unoccluded pairs, visibility-weighted by stratified rays for
+/// partial ones, nothing for culled ones.
+std::vector<RgbD> direct_irradiance(const Scene& scene, const Mesh& mesh, const Visibility& vis,
+                                    const PairTable& pairs, const DirectOptions& options);
+
+enum class SolverMethod { shooting, gathering };
+
+struct SolverOptions {
+  SolverMethod method = SolverMethod::shooting;
+  /// Stop when unshot (shooting) or the last sweep's change (gathering), as
+  /// power, falls below this fraction of the emitted power.
+  double tolerance = 1e-3;
+  /// >= 0: exactly this many indirect bounces (Jacobi sweeps); -1: converge.
+  int bounces = -1;
+  /// Shadow rays per element pair that may be occluded.
+  int visibility_samples = 4;
+  /// Largest form-factor matrix kept in memory; beyond it factors are
+  /// recomputed per shot.
+  std::size_t max_matrix_bytes = std::size_t(1) << 30;
+  /// Add the ambient term of Cohen et al. 1988 for the unshot remainder.
+  bool ambient = true;
+};
+
+struct SolveResult {
+  std::string method;
+  int iterations = 0;
+  double residual = 0;     // unshot or last-change power / emitted power
+  RgbD emitted;            // W (power), per channel
+  RgbD absorbed;           // W
+  RgbD escaped;            // W: power leaving surfaces that lands on none
+  std::uint64_t rays = 0;  // shadow rays cast by the solve
+  std::size_t elements = 0;
+  bool matrix_stored = false;
+};
+
+/// Solves for radiosity on the mesh's triangles (constant elements, point
+/// collocation at centroids with exact point-to-triangle factors), direct
+/// light taken from `direct_vertex` (H at vertices) and never re-shot. Writes
+/// per-vertex B = E + rho (H_direct + H_indirect) into mesh.radiosity, the
+/// indirect part interpolated from the elements around each vertex.
+SolveResult solve_radiosity(const Scene& scene, Mesh& mesh, const Visibility& vis,
+                            const PairTable& pairs, const std::vector<RgbD>& direct_vertex,
+                            const SolverOptions& options);
+
+}  // namespace penumbra

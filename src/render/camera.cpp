@@ -1,0 +1,28 @@
+#include "render/camera.h"
+
+#include <cmath>
+
+#include "scene/scene.h"
+
+namespace penumbra {
+
+PinholeCamera::PinholeCamera(const CameraSpec& spec, int width, int height)
+    : eye_(spec.eye), width_(width), height_(height) {
+  forward_ = normalize(spec.look_at - spec.eye);
+  right_ = normalize(cross(forward_, spec.up));
+  up_ = cross(right_, forward_);
+  tan_half_ = std::tan(0.5 * spec.fov_y_deg * kPi / 180.0);
+  aspect_ = double(width) / double(height);
+}
+
+Ray PinholeCamera::ray(double x, double y) const {
+  const double sx = (2.0 * x / width_ - 1.0) * tan_half_ * aspect_;
+  const double sy = (1.0 - 2.0 * y / height_) * tan_half_;
+  Ray r;
+  r.origin = eye_;
+  r.direction = normalize(forward_ + right_ * sx + up_ * sy);
+  r.tnear = 0;
+  return r;
+}
+
+}  // namespace penumbra

@@ -1,0 +1,59 @@
+#include "render/renderer.h"
+
+#include <cmath>
+
+#include <tbb/parallel_for.h>
+
+#include "geometry/mesh.h"
+#include "scene/scene.h"
+#include "util/log.h"
+#include "util/random.h"
+
+namespace penumbra {
+
+void stratified_sample(int k, int side, double jx, double jy, double& u, double& v) {
+  u = (double(k % side) + jx) / side;
+  v = (double(k / side) + jy) / side;
+}
+
+namespace {
+
+/// Radiance at a hit: barycentric interpolation of vertex radiosity, / pi.
+/// Surfaces are seen from their front only; the back of a polygon is black.
+RgbD shade(const Mesh& mesh, const Hit& h, const Vec3& dir) {
+  if (!h.hit || dot(h.geometric_normal, dir) >= 0) return {};
+  const auto& f = mesh.triangles[std::size_t(h.triangle)];
+  const double w0 = 1 - h.u - h.v;
+  const RgbD b = to_double(mesh.radiosity[std::size_t(f[0])]) * w0 +
+                 to_double(mesh.radiosity[std::size_t(f[1])]) * h.u +
+                 to_double(mesh.radiosity[std::size_t(f[2])]) * h.v;
+  return b / kPi;
+}
+
+}  // namespace
+
+Image render_mesh(const Mesh& mesh, const Visibility& bvh, const PinholeCamera& cam,
+                  const RenderOptions& opt) {
+  Image img(cam.width(), cam.height());
+  const int side = std::max(1, int(std::ceil(std::sqrt(double(std::max(1, opt.spp))))));
+  const int n = side * side;
+  Progress progress("render", std::uint64_t(cam.height()));
+  tbb::parallel_for(0, cam.height(), [&](int y) {
+    for (int x = 0; x < cam.width(); ++x) {
+      Rng rng(hash_ids(opt.seed, std::uint64_t(y) * std::uint64_t(cam.width()) + std::uint64_t(x)));
+      RgbD sum;
+      for (int k = 0; k < n; ++k) {
+        double u, v;
+        stratified_sample(k, side, rng.uniform(), rng.uniform(), u, v);
+        const Ray r = cam.ray(x + u, y + v);
+        sum += shade(mesh, bvh.intersect(r), r.direction);
+      }
+      img.at(x, y) = to_float(sum / double(n));
+    }
+    progress.advance();
+  });
+  progress.done();
+  return img;
+}
+
+}  // namespace penumbra

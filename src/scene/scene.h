@@ -1,0 +1,65 @@
+// The parsed scene: planar polygons with materials, straight from OBJ + MTL.
+// Nothing here is built for queries yet (see visibility/ and meshing/).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "geometry/color.h"
+#include "geometry/polygon.h"
+#include "geometry/vec.h"
+
+namespace penumbra {
+
+constexpr double kPi = 3.14159265358979323846;
+
+struct Material {
+  std::string name;
+  Rgb reflectance;  // MTL Kd: diffuse reflectance rho, each channel in [0, 1)
+  Rgb emission;     // MTL Ke: emitted radiance L_e (W / m^2 / sr)
+  bool emissive() const { return emission.max() > 0; }
+  /// Emitted radiosity E = pi * L_e (W / m^2), DESIGN.md §3.
+  RgbD emitted_radiosity() const { return to_double(emission) * kPi; }
+};
+
+struct ScenePolygon {
+  std::vector<Vec3> vertices;  // planar, counter-clockwise seen from the front
+  Vec3 normal;                 // unit, right-hand
+  Plane plane;
+  double area = 0;
+  Vec3 centroid;
+  Bounds3 bounds;
+  int material = 0;
+  int obj_face = 0;  // 0-based index of the OBJ face it came from (PLY `polygon`)
+  int line = 0;      // line of the face in the OBJ file, for messages
+
+  /// Fills normal, plane, area, centroid and bounds from the vertices.
+  void update_geometry();
+};
+
+struct Scene {
+  std::string path;                    // the OBJ it was read from
+  std::vector<ScenePolygon> polygons;
+  std::vector<Material> materials;
+  std::vector<int> lights;             // indices of emissive polygons
+  Bounds3 bounds;
+  int obj_face_count = 0;              // faces in the OBJ, including skipped ones
+
+  const Material& material_of(int polygon) const {
+    return materials[std::size_t(polygons[std::size_t(polygon)].material)];
+  }
+  /// Length of the bounding box diagonal: the scene's size, which every
+  /// geometric tolerance is scaled by.
+  double size() const { return length(bounds.diagonal()); }
+  /// Recomputes lights and bounds after polygons were added or changed.
+  void finalize();
+};
+
+/// Tolerances derived from the scene's size and coordinate magnitude.
+struct SceneTolerances {
+  double length = 0;     // distances below this are "the same point"
+  double planarity = 0;  // faces farther than this from their plane are non-planar
+  static SceneTolerances of(const Scene& scene);
+};
+
+}  // namespace penumbra

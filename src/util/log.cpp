@@ -1,0 +1,66 @@
+#include "util/log.h"
+
+#include <cstdio>
+#include <unistd.h>
+
+namespace penumbra {
+namespace {
+std::atomic<int> g_level{int(LogLevel::info)};
+std::atomic<bool> g_quiet{false};
+std::mutex g_stderr_mutex;
+}  // namespace
+
+void set_log_level(LogLevel level) { g_level = int(level); }
+LogLevel log_level() { return LogLevel(g_level.load()); }
+void set_quiet(bool q) { g_quiet = q; }
+bool quiet() { return g_quiet; }
+
+void log_message(LogLevel level, const std::string& text) {
+  if (int(level) > g_level.load()) return;
+  if (level >= LogLevel::info && g_quiet) return;
+  const char* prefix = level == LogLevel::error     ? "penumbra: error: "
+                       : level == LogLevel::warning ? "penumbra: warning: "
+                                                    : "penumbra: ";
+  std::lock_guard lock(g_stderr_mutex);
+  std::fprintf(stderr, "%s%s\n", prefix, text.c_str());
+}
+
+Progress::Progress(std::string stage, std::uint64_t total)
+    : stage_(std::move(stage)), total_(total), start_(std::chrono::steady_clock::now()) {}
+
+Progress::~Progress() { done(); }
+
+void Progress::advance(std::uint64_t n) {
+  count_ += n;
+  if (g_quiet) return;
+  const auto now = std::chrono::duration_cast<std::chrono::milliseconds>(
+                       std::chrono::steady_clock::now() - start_).count();
+  auto last = last_draw_ms_.load();
+  if (now - last >= 100 && last_draw_ms_.compare_exchange_strong(last, now)) draw(false);
+}
+
+void Progress::done() {
+  std::lock_guard lock(mutex_);
+  if (finished_) return;
+  finished_ = true;
+  if (!g_quiet) {
+    count_ = total_;
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    std::lock_guard out(g_stderr_mutex);
+    std::fprintf(stderr, "\r%-18s 100.0%%  %.2f s\n", stage_.c_str(), s);
+  }
+}
+
+void Progress::draw(bool) {
+  double pct = total_ ? 100.0 * double(count_.load()) / double(total_) : 100.0;
+  if (pct > 100) pct = 100;
+  const bool tty = isatty(STDERR_FILENO);
+  // A terminal gets the percentage redrawn in place; a log file one line per 25 %.
+  const int quarter = int(pct / 25);
+  if (!tty && quarter <= last_quarter_.exchange(quarter)) return;
+  std::lock_guard out(g_stderr_mutex);
+  std::fprintf(stderr, tty ? "\r%-18s %5.1f%%" : "%-18s %5.1f%%\n", stage_.c_str(), pct);
+  std::fflush(stderr);
+}
+
+}  // namespace penumbra

@@ -1,0 +1,181 @@
+// The Embree 3 backend: the only translation unit that includes Embree.
+#include "visibility/visibility.h"
+
+#include <embree3/rtcore.h>
+#include <pmmintrin.h>
+#include <xmmintrin.h>
+
+#include <cfloat>
+#include <limits>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include "geometry/mesh.h"
+#include "geometry/polygon.h"
+#include "scene/scene.h"
+#include "util/error.h"
+#include "util/log.h"
+
+namespace penumbra {
+namespace {
+
+void embree_error(void*, RTCError code, const char* message) {
+  log_message(LogLevel::error, fmt::format("embree error {}: {}", int(code), message ? message : ""));
+}
+
+/// Embree asks for flush-to-zero and denormals-are-zero in every thread that
+/// traces rays; setting them is cheap and idempotent.
+inline void set_ftz_daz() {
+  _MM_SET_FLUSH_ZERO_MODE(_MM_FLUSH_ZERO_ON);
+  _MM_SET_DENORMALS_ZERO_MODE(_MM_DENORMALS_ZERO_ON);
+}
+
+}  // namespace
+
+struct Visibility::Impl {
+  RTCDevice device = nullptr;
+  RTCScene scene = nullptr;
+  std::vector<int> ids;
+  std::vector<Vec3> normals;  // unit normal of each triangle, in double
+  ~Impl() {
+    if (scene) rtcReleaseScene(scene);
+    if (device) rtcReleaseDevice(device);
+  }
+};
+
+Visibility::Visibility(std::span<const Vec3> positions, std::span<const std::array<int, 3>> triangles,
+                       std::span<const int> ids)
+    : impl_(std::make_unique<Impl>()), triangle_count_(triangles.size()) {
+  set_ftz_daz();
+  impl_->device = rtcNewDevice(nullptr);
+  if (!impl_->device) throw RunError("embree: cannot create a device");
+  rtcSetDeviceErrorFunction(impl_->device, embree_error, nullptr);
+  impl_->scene = rtcNewScene(impl_->device);
+  // ROBUST: no cracks between triangles that share an edge, at a small cost.
+  rtcSetSceneFlags(impl_->scene, RTC_SCENE_FLAG_ROBUST);
+  rtcSetSceneBuildQuality(impl_->scene, RTC_BUILD_QUALITY_HIGH);
+  impl_->ids.assign(ids.begin(), ids.end());
+
+  Bounds3 box;
+  for (const Vec3& p : positions) box.extend(p);
+  // Error bound of a query end: each float coordinate is off by up to half an
+  // ulp of the largest coordinate (2^-24 relative), and Embree's watertight
+  // test adds a few ulps of its own. 2^-17 of the largest magnitude (128
+  // float ulps) covers both with margin, yet stays below 1e-5 of any scene
+  // that is not mostly empty space around a distant origin.
+  epsilon_ = std::max(box.max_abs(), length(box.diagonal())) * 0x1p-17;
+  if (!(epsilon_ > 0)) epsilon_ = DBL_MIN;
+
+  if (!triangles.empty()) {
+    RTCGeometry geom = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
+    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(
+        geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), positions.size()));
+    for (std::size_t i = 0; i < positions.size(); ++i) {
+      v[3 * i + 0] = float(positions[i].x);
+      v[3 * i + 1] = float(positions[i].y);
+      v[3 * i + 2] = float(positions[i].z);
+    }
+    auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
+        geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), triangles.size()));
+    impl_->normals.resize(triangles.size());
+    for (std::size_t t = 0; t < triangles.size(); ++t) {
+      for (int k = 0; k < 3; ++k) idx[3 * t + std::size_t(k)] = unsigned(triangles[t][std::size_t(k)]);
+      const Vec3& a = positions[std::size_t(triangles[t][0])];
+      impl_->normals[t] = normalize(cross(positions[std::size_t(triangles[t][1])] - a,
+                                          positions[std::size_t(triangles[t][2])] - a));
+    }
+    rtcCommitGeometry(geom);
+    rtcAttachGeometry(impl_->scene, geom);
+    rtcReleaseGeometry(geom);
+  }
+  rtcCommitScene(impl_->scene);
+}
+
+Visibility::~Visibility() = default;
+
+bool Visibility::occluded(const Vec3& a, const Vec3& b) const {
+  const Vec3 d = b - a;
+  const double len = length(d);
+  if (!(len > 2 * epsilon_)) return false;  // both ends on the same surface point
+  rays_.fetch_add(1, std::memory_order_relaxed);
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  RTCRay ray{};
+  ray.org_x = float(a.x);
+  ray.org_y = float(a.y);
+  ray.org_z = float(a.z);
+  // Unnormalised direction: t runs from 0 at a to 1 at b; both ends move in
+  // by epsilon so the surfaces a and b lie on never count as blockers.
+  ray.dir_x = float(d.x);
+  ray.dir_y = float(d.y);
+  ray.dir_z = float(d.z);
+  ray.tnear = float(epsilon_ / len);
+  ray.tfar = float(1.0 - epsilon_ / len);
+  ray.mask = 0xFFFFFFFFu;
+  ray.flags = 0;
+  rtcOccluded1(impl_->scene, &context, &ray);
+  return ray.tfar == -std::numeric_limits<float>::infinity();
+}
+
+void Visibility::occluded(std::span<const Segment> segments, std::span<std::uint8_t> out) const {
+  if (out.size() < segments.size()) throw RunError("Visibility::occluded: output too small");
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, segments.size(), 256),
+                    [&](const tbb::blocked_range<std::size_t>& r) {
+                      set_ftz_daz();
+                      for (std::size_t i = r.begin(); i != r.end(); ++i)
+                        out[i] = occluded(segments[i].a, segments[i].b) ? 1 : 0;
+                    });
+}
+
+Hit Visibility::intersect(const Ray& r) const {
+  rays_.fetch_add(1, std::memory_order_relaxed);
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  RTCRayHit rh{};
+  rh.ray.org_x = float(r.origin.x);
+  rh.ray.org_y = float(r.origin.y);
+  rh.ray.org_z = float(r.origin.z);
+  rh.ray.dir_x = float(r.direction.x);
+  rh.ray.dir_y = float(r.direction.y);
+  rh.ray.dir_z = float(r.direction.z);
+  rh.ray.tnear = float(r.tnear);
+  rh.ray.tfar = r.tfar >= double(FLT_MAX) ? FLT_MAX : float(r.tfar);
+  rh.ray.mask = 0xFFFFFFFFu;
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rtcIntersect1(impl_->scene, &context, &rh);
+  Hit h;
+  if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return h;
+  h.hit = true;
+  h.t = rh.ray.tfar;
+  h.triangle = int(rh.hit.primID);
+  h.id = impl_->ids.empty() ? h.triangle : impl_->ids[rh.hit.primID];
+  h.u = rh.hit.u;
+  h.v = rh.hit.v;
+  h.geometric_normal = impl_->normals[rh.hit.primID];
+  return h;
+}
+
+std::unique_ptr<Visibility> build_scene_visibility(const Scene& scene) {
+  std::vector<Vec3> positions;
+  std::vector<std::array<int, 3>> triangles;
+  std::vector<int> ids;
+  for (std::size_t p = 0; p < scene.polygons.size(); ++p) {
+    const auto& poly = scene.polygons[p];
+    const int base = int(positions.size());
+    positions.insert(positions.end(), poly.vertices.begin(), poly.vertices.end());
+    for (const auto& t : triangulate_polygon(poly.vertices)) {
+      triangles.push_back({base + t[0], base + t[1], base + t[2]});
+      ids.push_back(int(p));
+    }
+  }
+  return std::make_unique<Visibility>(positions, triangles, ids);
+}
+
+std::unique_ptr<Visibility> build_mesh_visibility(const Mesh& mesh) {
+  std::vector<int> ids(mesh.triangles.size());
+  for (std::size_t i = 0; i < ids.size(); ++i) ids[i] = int(i);
+  return std::make_unique<Visibility>(mesh.positions, mesh.triangles, ids);
+}
+
+}  // namespace penumbra

@@ -1,0 +1,135 @@
+// The radiosity solve against closed-form answers: the furnace (a closed box
+// of uniform emission and reflectance reaches B = E / (1 - rho) everywhere),
+// energy balance, bounce counting, and agreement of the two solvers.
+#include <gtest/gtest.h>
+
+#include <tbb/global_control.h>
+
+#include "pipeline/pipeline.h"
+#include "scene/obj_loader.h"
+#include "test_util.h"
+
+namespace penumbra {
+namespace {
+
+using test::SceneBuilder;
+
+Scene furnace_box(float rho, float le) {
+  SceneBuilder sb;
+  const int m = sb.material("furnace", {rho, rho, rho}, {le, le, le});
+  sb.box({0, 0, 0}, {1, 1, 1}, m, /*inward=*/true);
+  return sb.build();
+}
+
+MeshCommandOptions options(double max_edge, double tol = 1e-6) {
+  MeshCommandOptions o;
+  o.max_edge = max_edge;
+  o.solver.tolerance = tol;
+  return o;
+}
+
+class Furnace : public ::testing::TestWithParam<std::tuple<float, SolverMethod>> {};
+
+TEST_P(Furnace, ClosedBoxReachesEOverOneMinusRho) {
+  const auto [rho, method] = GetParam();
+  const float le = float(1.0 / kPi);  // E = 1
+  MeshCommandOptions o = options(0.2);
+  o.solver.method = method;
+  const LitScene lit = run_mesh_stage(furnace_box(rho, le), o);
+  const double expect = 1.0 / (1.0 - rho);
+  double worst = 0;
+  for (const Rgb& b : lit.mesh.radiosity)
+    for (int c = 0; c < 3; ++c) worst = std::max(worst, std::abs(double(b[c]) - expect) / expect);
+  EXPECT_LT(worst, 1e-3) << "rho " << rho;
+  // Closed: nothing escapes; everything emitted is absorbed.
+  EXPECT_NEAR(lit.solve.absorbed.mean(), lit.solve.emitted.mean(), 1e-3 * lit.solve.emitted.mean());
+  EXPECT_LT(lit.solve.escaped.mean(), 1e-6 * lit.solve.emitted.mean());
+}
+
+INSTANTIATE_TEST_SUITE_P(Reflectances, Furnace,
+                         ::testing::Combine(::testing::Values(0.3f, 0.5f, 0.8f),
+                                            ::testing::Values(SolverMethod::shooting,
+                                                              SolverMethod::gathering)));
+
+TEST(Solver, ZeroBouncesIsEmissionPlusDirect) {
+  // Furnace box with no bounces: B = E + rho * E (the direct light of the
+  // other five faces, whose factors sum to exactly 1 from any point).
+  MeshCommandOptions o = options(0.25);
+  o.solver.bounces = 0;
+  const LitScene lit = run_mesh_stage(furnace_box(0.5f, float(1.0 / kPi)), o);
+  for (const Rgb& b : lit.mesh.radiosity) EXPECT_NEAR(b.r, 1.5f, 2e-6f);
+  EXPECT_EQ(lit.solve.iterations, 0);
+}
+
+TEST(Solver, EachBounceAddsTheNextTermOfTheSeries) {
+  // In the furnace, bounce k adds rho^(k+1) E: B_N = E (1 + rho + ... + rho^(N+1)).
+  for (int n : {1, 2, 5}) {
+    MeshCommandOptions o = options(0.25);
+    o.solver.bounces = n;
+    const LitScene lit = run_mesh_stage(furnace_box(0.5f, float(1.0 / kPi)), o);
+    double expect = 0;
+    for (int k = 0; k <= n + 1; ++k) expect += std::pow(0.5, k);
+    for (const Rgb& b : lit.mesh.radiosity) ASSERT_NEAR(b.g, expect, 1e-5) << n << " bounces";
+  }
+}
+
+TEST(Solver, CornellBoxEnergyBalance) {
+  // Open box: emitted = absorbed + escaped, up to the discretisation error of
+  // point collocation (reciprocity holds only approximately).
+  const LitScene lit = run_mesh_stage(test::source_path("scenes/cornell_box.obj"), options(50, 1e-4));
+  const RgbD& e = lit.solve.emitted;
+  const RgbD sum = lit.solve.absorbed + lit.solve.escaped;
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR(sum[c], e[c], 0.02 * e[c]) << "channel " << c;
+  EXPECT_GT(lit.solve.escaped.mean(), 0.05 * e.mean());  // the open front lets light out
+  EXPECT_LT(lit.solve.residual, 1e-4);
+}
+
+TEST(Solver, ShootingAndGatheringAgree) {
+  MeshCommandOptions shoot = options(80, 1e-6), gather = options(80, 1e-6);
+  gather.solver.method = SolverMethod::gathering;
+  const auto path = test::source_path("scenes/cornell_box.obj");
+  const LitScene a = run_mesh_stage(path, shoot), b = run_mesh_stage(path, gather);
+  ASSERT_EQ(a.mesh.radiosity.size(), b.mesh.radiosity.size());
+  for (std::size_t v = 0; v < a.mesh.radiosity.size(); ++v)
+    for (int c = 0; c < 3; ++c)
+      ASSERT_NEAR(a.mesh.radiosity[v][c], b.mesh.radiosity[v][c], 1e-4 * (1 + b.mesh.radiosity[v][c]))
+          << "vertex " << v;
+}
+
+TEST(Solver, IdenticalAtOneAndTwoThreads) {
+  const auto path = test::source_path("scenes/cornell_box.obj");
+  LitScene one, two;
+  {
+    tbb::global_control c(tbb::global_control::max_allowed_parallelism, 1);
+    one = run_mesh_stage(path, options(60, 1e-3));
+  }
+  {
+    tbb::global_control c(tbb::global_control::max_allowed_parallelism, 2);
+    two = run_mesh_stage(path, options(60, 1e-3));
+  }
+  EXPECT_EQ(one.mesh.positions, two.mesh.positions);
+  ASSERT_EQ(one.mesh.radiosity.size(), two.mesh.radiosity.size());
+  for (std::size_t v = 0; v < one.mesh.radiosity.size(); ++v) ASSERT_EQ(one.mesh.radiosity[v], two.mesh.radiosity[v]);
+  EXPECT_EQ(one.rays, two.rays);
+}
+
+TEST(Solver, UnoccludedSceneCastsNoShadowRay) {
+  // Two facing squares, one a light: nothing lies between them, so direct
+  // light is the exact factor and the solve needs no visibility.
+  SceneBuilder sb;
+  const int light = sb.material("light", {0.0f, 0.0f, 0.0f}, {1, 1, 1});
+  const int white = sb.material("white", {0.5f, 0.5f, 0.5f});
+  sb.quad({0, 0, 1}, {1, 0, 1}, {1, 1, 1}, {0, 1, 1}, light);  // faces -z ... fixed below
+  sb.quad({0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}, white);  // faces +z
+  Scene scene = sb.build();
+  std::reverse(scene.polygons[0].vertices.begin(), scene.polygons[0].vertices.end());
+  scene.polygons[0].update_geometry();
+  scene.finalize();
+  const LitScene lit = run_mesh_stage(std::move(scene), options(0.2));
+  EXPECT_EQ(lit.rays, 0u);
+  EXPECT_EQ(lit.pairs.unoccluded, 1u);
+  EXPECT_EQ(lit.pairs.partial, 0u);
+}
+
+}  // namespace
+}  // namespace penumbra
