@@ -177,7 +177,15 @@ int cmd_compare(const std::string& a, const std::string& b) {
   const Image ia = read_exr(a), ib = read_exr(b);
   if (ia.width != ib.width || ia.height != ib.height)
     throw InputError(a, 0, fmt::format("is {}x{} but {} is {}x{}", ia.width, ia.height, b, ib.width, ib.height));
+  double sa = 0, sb = 0;
+  for (std::size_t i = 0; i < ia.pixels.size(); ++i) {
+    sa += double(ia.pixels[i].sum());
+    sb += double(ib.pixels[i].sum());
+  }
   std::printf("mean_relative_error %.6f\n", mean_relative_error(ia, ib));
+  std::printf("mean_relative_error_8x8_blocks %.6f\n",
+              mean_relative_error(downsample(ia, 8), downsample(ib, 8)));
+  std::printf("mean_ratio %.6f\n", sb > 0 ? sa / sb : 0.0);
   return 0;
 }
 

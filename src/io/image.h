@@ -35,6 +35,10 @@ double auto_exposure(const std::vector<Rgb>& radiance);
 /// 8-bit sRGB PNG of the image × exposure, written atomically.
 void write_png(const std::string& path, const Image& image, double exposure);
 
+/// Box-filtered image: each output pixel is the mean of a factor x factor
+/// block (partial blocks at the right and bottom edges are averaged as they are).
+Image downsample(const Image& image, int factor);
+
 /// Mean relative error (relative L1): sum |a - b| / sum |b| over pixels and
 /// channels. The image-comparison metric used throughout (README).
 double mean_relative_error(const Image& a, const Image& reference);

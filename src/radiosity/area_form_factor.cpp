@@ -73,8 +73,7 @@ struct Tri {
 
 class Integrand {
  public:
-  Integrand(const Vec3& n, std::span<const Vec3> to, const GaussRule& rule)
-      : n_(n), to_(to), rule_(rule) {}
+  Integrand(const Vec3& n, std::span<const Vec3> to, const GaussRule& rule) : n_(n), to_(to), rule_(rule) {}
 
   /// integral over t of F(x -> to) dA: Gauss–Legendre on the unit square pulled
   /// back by the collapsed (Duffy) map x(u, v) = a + u (b - a) + u v (c - b),
@@ -156,8 +155,7 @@ AreaFormFactor area_form_factor(std::span<const Vec3> from, std::span<const Vec3
   // over the area carry ~ulps of it.
   const double floor = 64 * std::numeric_limits<double>::epsilon() * area;
   int leaves = int(regions.size());
-  while (leaves + 3 <= quadrature.max_triangles &&
-         error > quadrature.tolerance * std::abs(total) + floor) {
+  while (leaves + 3 <= quadrature.max_triangles && error > quadrature.tolerance * std::abs(total) + floor) {
     const std::size_t top = queue.top();
     queue.pop();
     const Region parent = regions[top];
@@ -193,8 +191,7 @@ AreaFormFactor area_form_factor(std::span<const Vec3> from, std::span<const Vec3
   return out;
 }
 
-double polygon_to_polygon_form_factor(std::span<const Vec3> from, std::span<const Vec3> to,
-                                      int order) {
+double polygon_to_polygon_form_factor(std::span<const Vec3> from, std::span<const Vec3> to, int order) {
   AreaQuadrature q;
   q.order = order;
   return area_form_factor(from, to, q).factor;

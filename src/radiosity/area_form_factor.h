@@ -19,9 +19,9 @@ struct AreaQuadrature {
 
 struct AreaFormFactor {
   double factor = 0;
-  double error = 0;          // estimated absolute error of `factor`
-  int triangles = 0;         // leaves of the subdivision
-  long long evaluations = 0; // point factors computed
+  double error = 0;           // estimated absolute error of `factor`
+  int triangles = 0;          // leaves of the subdivision
+  long long evaluations = 0;  // point factors computed
 };
 
 /// F_{from -> to} = (1 / A_from) * integral over `from` of
@@ -32,8 +32,7 @@ AreaFormFactor area_form_factor(std::span<const Vec3> from, std::span<const Vec3
                                 const AreaQuadrature& quadrature = {});
 
 /// The same with the default tolerance and budget and `order` points per direction.
-double polygon_to_polygon_form_factor(std::span<const Vec3> from, std::span<const Vec3> to,
-                                      int order);
+double polygon_to_polygon_form_factor(std::span<const Vec3> from, std::span<const Vec3> to, int order);
 
 /// Gauss–Legendre rule with n points on [0, 1] (weights sum to 1).
 struct GaussRule {

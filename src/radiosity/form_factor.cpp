@@ -10,10 +10,10 @@
 //
 // The formula assumes P lies entirely in front of the differential area, so P
 // is first clipped to that half-space (as BRW89 do for polygons crossing the
-// receiver's plane). What is left to care about
-// are the configurations where p lies on P's plane: on an edge, at a vertex, or
-// on an edge created by the clip. There the value is defined as a one-sided
-// limit (see approach_direction()), computed edge by edge (edge_term()).
+// receiver's plane). What is left are the configurations where p lies on P's
+// plane: on an edge, at a vertex, or on an edge created by the clip. There the
+// value is defined as a one-sided limit (approach_direction()), computed edge
+// by edge (edge_term()).
 #include "radiosity/form_factor.h"
 
 #include <cmath>
@@ -99,8 +99,7 @@ double max_height(const Vec3& p, const Vec3& n, std::span<const Vec3> poly) {
 ///   receiver's edge. (At corners that are not right angles no direction
 ///   known from p, n and one polygon can make every polygon agree; callers that
 ///   need exact closure there must evaluate at a point inside the receiver.)
-Vec3 approach_direction(const Vec3& p, const Vec3& n, const Vec3& m, std::span<const Vec3> poly,
-                        double tol) {
+Vec3 approach_direction(const Vec3& p, const Vec3& n, const Vec3& m, std::span<const Vec3> poly, double tol) {
   const Vec3 mt = m - n * dot(m, n);  // the polygon's normal, tangent to the receiver
   const double lt = length(mt);
   // lt == 0: the polygon is parallel to the receiver. Then p is never in its
@@ -153,19 +152,34 @@ double edge_term(const Vec3& a0, const Vec3& b0, const Vec3& n, const Vec3& d, d
   return std::atan2(lc, dot(a, b)) * dot(n, c) / lc;
 }
 
-/// F for a unit receiver normal n, a polygon with unit normal m (which side is
-/// its front) and the shared tolerance.
-double contour_factor(const Vec3& p, const Vec3& n, std::span<const Vec3> poly, const Vec3& m,
-                      double tol) {
-  const std::vector<Vec3> front = front_part(p, n, poly, tol);
-  if (front.size() < 3 || max_height(p, n, front) <= tol) return 0;
-  const Vec3 d = approach_direction(p, n, m, front, tol);
+double contour_sum(const Vec3& p, const Vec3& n, std::span<const Vec3> poly, const Vec3& d, double tol) {
   double sum = 0;
-  for (std::size_t i = 0, k = front.size(); i < k; ++i)
-    sum += edge_term(front[i] - p, front[(i + 1) % k] - p, n, d, tol);
+  for (std::size_t i = 0, k = poly.size(); i < k; ++i)
+    sum += edge_term(poly[i] - p, poly[(i + 1) % k] - p, n, d, tol);
   // |sum| <= 2 pi up to rounding; the clamp keeps a polygon covering the
   // whole hemisphere from reporting 1 + 1 ulp.
   return std::min(1.0, std::abs(sum) / (2 * kPi));
+}
+
+/// F for a unit receiver normal n, a polygon with unit normal m (which side is
+/// its front) and the shared tolerance.
+double contour_factor(const Vec3& p, const Vec3& n, std::span<const Vec3> poly, const Vec3& m, double tol) {
+  double lowest = HUGE_VAL, highest = 0;
+  for (const Vec3& v : poly) {
+    const double h = dot(v - p, n);
+    lowest = std::min(lowest, h);
+    highest = std::max(highest, h);
+  }
+  if (highest <= tol) return 0;  // nothing rises above the receiver's plane
+  if (lowest > tol) {
+    // Wholly in front (the common case): no clip. No vertex or edge can pass
+    // through p (they are above its plane), so the approach direction is never
+    // used and repeated vertices only make zero terms.
+    return contour_sum(p, n, poly, n, tol);
+  }
+  const std::vector<Vec3> front = front_part(p, n, poly, tol);
+  if (front.size() < 3 || max_height(p, n, front) <= tol) return 0;
+  return contour_sum(p, n, front, approach_direction(p, n, m, front, tol), tol);
 }
 
 }  // namespace
@@ -225,8 +239,8 @@ std::vector<LightSample> light_samples(const ScenePolygon& light, int samples, R
   std::vector<double> area(tris.size());
   double total = 0;
   for (std::size_t t = 0; t < tris.size(); ++t) {
-    const auto& [i, j, k] = tris[t];
-    area[t] = 0.5 * length(cross(v[std::size_t(j)] - v[std::size_t(i)], v[std::size_t(k)] - v[std::size_t(i)]));
+    const Vec3& a = v[std::size_t(tris[t][0])];
+    area[t] = 0.5 * length(cross(v[std::size_t(tris[t][1])] - a, v[std::size_t(tris[t][2])] - a));
     total += area[t];
   }
   std::vector<LightSample> out;
@@ -249,8 +263,8 @@ std::vector<LightSample> light_samples(const ScenePolygon& light, int samples, R
 
 }  // namespace
 
-double point_light_factor(const Vec3& p, const Vec3& n, const ScenePolygon& light,
-                          const Visibility& vis, int samples, std::uint64_t seed) {
+double point_light_factor(const Vec3& p, const Vec3& n, const ScenePolygon& light, const Visibility& vis,
+                          int samples, std::uint64_t seed) {
   const double exact = point_front_form_factor(p, n, light.vertices, light.normal);
   if (samples <= 0 || exact == 0) return exact;
   Rng rng(seed);
@@ -264,7 +278,8 @@ double point_light_factor(const Vec3& p, const Vec3& n, const ScenePolygon& ligh
     const Vec3 r = s.x - p;
     const double r2 = length2(r);
     if (r2 == 0) continue;
-    const double w = std::max(0.0, dot(un, r)) * std::max(0.0, -dot(light.normal, r)) / (r2 * r2) * s.area;
+    const double cos_p = std::max(0.0, dot(un, r)), cos_x = std::max(0.0, -dot(light.normal, r));
+    const double w = cos_p * cos_x / (r2 * r2) * s.area;  // cos cos / r^2 (r unnormalised)
     if (w <= 0) continue;
     sum_w += w;
     if (!vis.occluded(p, s.x)) sum_wv += w;
