@@ -43,11 +43,8 @@ target_compile_options(penumbra_core PRIVATE ${PENUMBRA_WARNINGS})
 target_compile_definitions(penumbra_core PUBLIC PENUMBRA_VERSION="${PROJECT_VERSION}")
 target_link_libraries(penumbra_core
   PUBLIC TBB::tbb fmt::fmt
-  PRIVATE embree OpenMeshCore OpenEXR::OpenEXR PNG::PNG nlohmann_json::nlohmann_json
+  PRIVATE embree OpenEXR::OpenEXR PNG::PNG nlohmann_json::nlohmann_json
           tinyobjloader::tinyobjloader_double)
-# OpenMesh's Property.hh trips -Wmaybe-uninitialized in GCC 12 (TOOLCHAIN.md pitfall 9).
-set_source_files_properties(${CMAKE_SOURCE_DIR}/src/io/ply.cpp PROPERTIES
-  COMPILE_OPTIONS -Wno-maybe-uninitialized)
 
 # --- meshing library: the only place that includes CGAL ------------------------
 file(GLOB_RECURSE PENUMBRA_MESHING_SOURCES CONFIGURE_DEPENDS
@@ -88,6 +85,10 @@ if(PENUMBRA_BUILD_TESTS)
                         GTest::gtest_main OpenMeshCore OpenEXR::OpenEXR
                         nlohmann_json::nlohmann_json)
   add_dependencies(penumbra_tests penumbra)
+  # OpenMesh is the independent PLY reader of the interop test; its
+  # Property.hh trips -Wmaybe-uninitialized in GCC 12 (TOOLCHAIN.md pitfall 9).
+  set_source_files_properties(${CMAKE_SOURCE_DIR}/tests/test_ply_openmesh.cpp PROPERTIES
+    COMPILE_OPTIONS -Wno-maybe-uninitialized)
   gtest_discover_tests(penumbra_tests DISCOVERY_MODE PRE_TEST
                        WORKING_DIRECTORY ${CMAKE_BINARY_DIR} PROPERTIES TIMEOUT 900)
 endif()

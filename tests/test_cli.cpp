@@ -73,7 +73,8 @@ TEST_P(CliBadInput, RefusedWithFileLineAndNoOutput) {
                                              "' --lit-mesh '" + ply + "' --quiet",
                                          dir);
   EXPECT_EQ(r.exit_code, 1) << r.err;
-  const std::string where = dir.file(b.file) + (b.line > 0 ? ":" + std::to_string(b.line) + ":" : ":");
+  std::string where = dir.file(b.file) + ':';
+  if (b.line > 0) where += std::to_string(b.line) + ':';
   EXPECT_NE(r.err.find("penumbra: " + where), std::string::npos) << "stderr: " << r.err << "\nwanted " << where;
   EXPECT_NE(r.err.find(b.fragment), std::string::npos) << r.err;
   EXPECT_FALSE(std::filesystem::exists(exr));
@@ -155,10 +156,10 @@ TEST(Cli, ThreadsGiveIdenticalBytes) {
   const std::string obj = dir.write("scene.obj", small_obj());
   dir.write("scene.mtl", kMtl);
   dir.write("scene.camera.json", kCamera);
-  for (int t : {1, 2}) {
-    const RunResult r = test::run_penumbra("render '" + obj + "' -o '" + dir.file("t" + std::to_string(t) + ".exr") +
-                                               "' --lit-mesh '" + dir.file("t" + std::to_string(t) + ".ply") +
-                                               "' --threads " + std::to_string(t) + " --quiet",
+  for (const std::string t : {"1", "2"}) {
+    const RunResult r = test::run_penumbra("render '" + obj + "' -o '" + dir.file("t" + t + ".exr") +
+                                               "' --lit-mesh '" + dir.file("t" + t + ".ply") +
+                                               "' --threads " + t + " --quiet",
                                            dir);
     ASSERT_EQ(r.exit_code, 0) << r.err;
   }

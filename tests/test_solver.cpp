@@ -36,7 +36,7 @@ TEST_P(Furnace, ClosedBoxReachesEOverOneMinusRho) {
   MeshCommandOptions o = options(0.2);
   o.solver.method = method;
   const LitScene lit = run_mesh_stage(furnace_box(rho, le), o);
-  const double expect = 1.0 / (1.0 - rho);
+  const double expect = 1.0 / (1.0 - double(rho));
   double worst = 0;
   for (const Rgb& b : lit.mesh.radiosity)
     for (int c = 0; c < 3; ++c) worst = std::max(worst, std::abs(double(b[c]) - expect) / expect);
@@ -92,7 +92,7 @@ TEST(Solver, ShootingAndGatheringAgree) {
   ASSERT_EQ(a.mesh.radiosity.size(), b.mesh.radiosity.size());
   for (std::size_t v = 0; v < a.mesh.radiosity.size(); ++v)
     for (int c = 0; c < 3; ++c)
-      ASSERT_NEAR(a.mesh.radiosity[v][c], b.mesh.radiosity[v][c], 1e-4 * (1 + b.mesh.radiosity[v][c]))
+      ASSERT_NEAR(a.mesh.radiosity[v][c], b.mesh.radiosity[v][c], 1e-4 * (1 + double(b.mesh.radiosity[v][c])))
           << "vertex " << v;
 }
 

@@ -9,6 +9,7 @@
 #include <limits>
 
 #include <tbb/blocked_range.h>
+#include <tbb/task_arena.h>
 #include <tbb/parallel_for.h>
 
 #include "geometry/mesh.h"
@@ -94,11 +95,22 @@ Visibility::Visibility(std::span<const Vec3> positions, std::span<const std::arr
 
 Visibility::~Visibility() = default;
 
+void Visibility::count_ray() const {
+  const int slot = tbb::this_task_arena::current_thread_index();
+  rays_[std::size_t(slot < 0 ? 0 : slot) % kCounters].n.fetch_add(1, std::memory_order_relaxed);
+}
+
+std::uint64_t Visibility::rays_cast() const {
+  std::uint64_t total = 0;
+  for (const Counter& c : rays_) total += c.n.load(std::memory_order_relaxed);
+  return total;
+}
+
 bool Visibility::occluded(const Vec3& a, const Vec3& b) const {
   const Vec3 d = b - a;
   const double len = length(d);
   if (!(len > 2 * epsilon_)) return false;  // both ends on the same surface point
-  rays_.fetch_add(1, std::memory_order_relaxed);
+  count_ray();
   RTCIntersectContext context;
   rtcInitIntersectContext(&context);
   RTCRay ray{};
@@ -129,7 +141,7 @@ void Visibility::occluded(std::span<const Segment> segments, std::span<std::uint
 }
 
 Hit Visibility::intersect(const Ray& r) const {
-  rays_.fetch_add(1, std::memory_order_relaxed);
+  count_ray();
   RTCIntersectContext context;
   rtcInitIntersectContext(&context);
   RTCRayHit rh{};

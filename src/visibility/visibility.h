@@ -56,7 +56,7 @@ class Visibility {
   /// Absolute distance below which a ray end is treated as on a surface:
   /// float rounding of the BVH's coordinates plus Embree's intersection error.
   double epsilon() const { return epsilon_; }
-  std::uint64_t rays_cast() const { return rays_.load(std::memory_order_relaxed); }
+  std::uint64_t rays_cast() const;
   std::size_t triangle_count() const { return triangle_count_; }
 
  private:
@@ -64,7 +64,14 @@ class Visibility {
   std::unique_ptr<Impl> impl_;
   double epsilon_ = 0;
   std::size_t triangle_count_ = 0;
-  mutable std::atomic<std::uint64_t> rays_{0};
+  /// Per-thread ray counters on their own cache lines: one shared atomic
+  /// costs more than the ray itself when two threads hammer it.
+  struct alignas(64) Counter {
+    std::atomic<std::uint64_t> n{0};
+  };
+  static constexpr std::size_t kCounters = 64;
+  mutable std::array<Counter, kCounters> rays_{};
+  void count_ray() const;
 };
 
 /// BVH over a scene's polygons (each triangulated); Hit::id is the polygon index.
