@@ -2,6 +2,7 @@
 #include "meshing/cdt.h"
 
 #include <CGAL/Constrained_Delaunay_triangulation_2.h>
+#include <CGAL/Constrained_triangulation_plus_2.h>
 #include <CGAL/Delaunay_mesh_face_base_2.h>
 #include <CGAL/Delaunay_mesh_size_criteria_2.h>
 #include <CGAL/Delaunay_mesh_vertex_base_2.h>
@@ -10,6 +11,7 @@
 #include <CGAL/Triangulation_vertex_base_with_info_2.h>
 
 #include <cmath>
+#include <map>
 
 #include "util/error.h"
 
@@ -17,20 +19,26 @@ namespace penumbra {
 namespace {
 
 struct VertexInfo {
-  int boundary = -1;  // index into the input boundary loop, -1 for Steiner points
-  int index = -1;     // index in the output
+  int boundary = -1;  // index into the input boundary loop, -1 for other points
+  int index = -1;     // index in the output (of its first copy)
 };
 
-// Constraints do not cross (an arrangement resolved every intersection
-// before), but rounding the arrangement's exact points to double can make two
-// nearly touching segments cross by an ulp: Exact_predicates_tag handles that.
+// Constraints do not cross (the arrangement resolved every intersection), but
+// rounding its exact points to double can make two nearly touching segments
+// cross by an ulp: Exact_predicates_tag handles that. The _plus_ hierarchy
+// remembers which input constraint every refined sub-edge belongs to.
 using K = CGAL::Exact_predicates_inexact_constructions_kernel;
 using Vb = CGAL::Triangulation_vertex_base_with_info_2<VertexInfo, K, CGAL::Delaunay_mesh_vertex_base_2<K>>;
 using Fb = CGAL::Delaunay_mesh_face_base_2<K>;
 using Tds = CGAL::Triangulation_data_structure_2<Vb, Fb>;
-using CDT = CGAL::Constrained_Delaunay_triangulation_2<K, Tds, CGAL::Exact_predicates_tag>;
+using CDTBase = CGAL::Constrained_Delaunay_triangulation_2<K, Tds, CGAL::Exact_predicates_tag>;
+using CDT = CGAL::Constrained_triangulation_plus_2<CDTBase>;
 using Criteria = CGAL::Delaunay_mesh_size_criteria_2<CDT>;
 using Point = K::Point_2;
+using Face = CDT::Face_handle;
+using Vertex = CDT::Vertex_handle;
+
+constexpr std::uint8_t kBoundary = 3;
 
 Point to_cgal(const Vec2& p) { return {p.x, p.y}; }
 
@@ -39,13 +47,13 @@ Point to_cgal(const Vec2& p) { return {p.x, p.y}; }
 /// interior constraints lie inside the boundary, so they change nothing).
 void mark_domain(CDT& cdt) {
   for (auto f = cdt.all_faces_begin(); f != cdt.all_faces_end(); ++f) f->set_in_domain(true);
-  std::vector<CDT::Face_handle> stack{cdt.infinite_face()};
+  std::vector<Face> stack{cdt.infinite_face()};
   cdt.infinite_face()->set_in_domain(false);
   while (!stack.empty()) {
-    const auto f = stack.back();
+    const Face f = stack.back();
     stack.pop_back();
     for (int i = 0; i < 3; ++i) {
-      const auto g = f->neighbor(i);
+      const Face g = f->neighbor(i);
       if (!g->is_in_domain() || cdt.is_constrained({f, i})) continue;
       g->set_in_domain(false);
       stack.push_back(g);
@@ -53,70 +61,166 @@ void mark_domain(CDT& cdt) {
   }
 }
 
-}  // namespace
+bool in_domain(const CDT& cdt, Face f) { return !cdt.is_infinite(f) && f->is_in_domain(); }
 
-PolygonCdtOutput triangulate_constrained(const PolygonCdtInput& in) {
-  const Frame& fr = in.frame;
-  std::vector<Vec2> loop;
-  loop.reserve(in.boundary.size());
-  for (const Vec3& p : in.boundary) loop.push_back(fr.to_local(p));
+class Builder {
+ public:
+  explicit Builder(const PolygonCdtInput& in) : in_(in) {}
 
-  CDT cdt;
-  std::vector<CDT::Vertex_handle> handles;
-  for (std::size_t i = 0; i < loop.size(); ++i) {
-    auto v = cdt.insert(to_cgal(loop[i]));
-    v->info().boundary = int(i);
-    handles.push_back(v);
-  }
-  for (std::size_t i = 0; i < handles.size(); ++i) {
-    auto a = handles[i], b = handles[(i + 1) % handles.size()];
-    if (a != b) cdt.insert_constraint(a, b);
-  }
-  for (const auto& s : in.constraints) {
-    const Point a = to_cgal(fr.to_local(s[0])), b = to_cgal(fr.to_local(s[1]));
-    if (a != b) cdt.insert_constraint(a, b);
+  PolygonCdtOutput run() {
+    insert_input();
+    if (in_.max_edge > 0) {
+      const double s = std::sin(in_.min_angle_deg * 3.14159265358979323846 / 180.0);
+      // No seeds: faces reachable from infinity without crossing a
+      // constraint are outside; the polygon is refined.
+      CGAL::refine_Delaunay_mesh_2(cdt_, Criteria(s * s, in_.max_edge));
+    }
+    mark_domain(cdt_);
+    emit_vertices();
+    emit_triangles();
+    emit_edges();
+    if (out_.triangles.empty()) throw RunError("constrained triangulation produced no triangle");
+    return std::move(out_);
   }
 
-  if (in.max_edge > 0) {
-    const double sin_min = std::sin(in.min_angle_deg * 3.14159265358979323846 / 180.0);
-    // Seeds: none. Faces reachable from infinity without crossing a constraint
-    // are outside; everything else (the polygon) is refined.
-    CGAL::refine_Delaunay_mesh_2(cdt, Criteria(sin_min * sin_min, in.max_edge));
-  }
-  mark_domain(cdt);
-
-  PolygonCdtOutput out;
-  int next = 0;
-  for (auto v = cdt.finite_vertices_begin(); v != cdt.finite_vertices_end(); ++v) {
+ private:
+  Vec3 world(Vertex v) const {
     const int b = v->info().boundary;
     // Boundary vertices keep their exact 3D position: conforming needs the
     // neighbour's copy to be bitwise equal.
-    out.positions.push_back(b >= 0 ? in.boundary[std::size_t(b)]
-                                   : fr.to_world({v->point().x(), v->point().y()}));
-    v->info().index = next++;
+    return b >= 0 ? in_.boundary[std::size_t(b)] : in_.frame.to_world({v->point().x(), v->point().y()});
   }
-  for (auto f = cdt.finite_faces_begin(); f != cdt.finite_faces_end(); ++f) {
-    if (!f->is_in_domain()) continue;
-    out.triangles.push_back({f->vertex(0)->info().index, f->vertex(1)->info().index,
-                             f->vertex(2)->info().index});
+
+  /// A constraint end near a boundary point becomes that point exactly.
+  Vec3 snap(const Vec3& p) const {
+    for (const Vec3& q : in_.boundary)
+      if (distance(p, q) <= in_.snap_tolerance) return q;
+    return p;
   }
-  // Steiner points on the boundary: new vertices on a constrained edge that
-  // has the domain on one side only.
-  for (auto e = cdt.finite_edges_begin(); e != cdt.finite_edges_end(); ++e) {
-    if (!cdt.is_constrained(*e)) continue;
-    const auto f = e->first;
-    const auto g = f->neighbor(e->second);
-    const bool fin = !cdt.is_infinite(f) && f->is_in_domain();
-    const bool gin = !cdt.is_infinite(g) && g->is_in_domain();
-    if (fin == gin) continue;
-    for (int k : {CDT::cw(e->second), CDT::ccw(e->second)}) {
-      const auto v = f->vertex(k);
-      if (v->info().boundary < 0)
-        out.boundary_steiner.push_back(out.positions[std::size_t(v->info().index)]);
+
+  Vertex insert_point(const Vec3& p, int boundary_index) {
+    const Vertex v = cdt_.insert(to_cgal(in_.frame.to_local(p)));
+    if (boundary_index >= 0) v->info().boundary = boundary_index;
+    return v;
+  }
+
+  void insert_input() {
+    std::vector<Vertex> loop;
+    for (std::size_t i = 0; i < in_.boundary.size(); ++i) loop.push_back(insert_point(in_.boundary[i], int(i)));
+    for (std::size_t i = 0; i < loop.size(); ++i) {
+      const Vertex a = loop[i], b = loop[(i + 1) % loop.size()];
+      if (a != b) kind_[cdt_.insert_constraint(a, b)] = kBoundary;
+    }
+    for (const KindedSegment& s : in_.constraints) {
+      const Vec3 a = snap(s.a), b = snap(s.b);
+      const Vertex va = insert_point(a, -1), vb = insert_point(b, -1);
+      if (va != vb) kind_[cdt_.insert_constraint(va, vb)] = s.kind;
     }
   }
-  if (out.triangles.empty()) throw RunError("constrained triangulation produced no triangle");
-  return out;
-}
+
+  /// Kind of a constrained edge: the strongest of the constraints it lies on.
+  std::uint8_t edge_kind(Vertex a, Vertex b) const {
+    std::uint8_t k = kBoundary;
+    for (auto ctx : cdt_.contexts(a, b)) {
+      const auto it = kind_.find(ctx.id());
+      if (it != kind_.end()) k = std::min(k, it->second);
+    }
+    return k;
+  }
+  bool is_d0(Face f, int i) const {
+    return cdt_.is_constrained({f, i}) && edge_kind(f->vertex(CDT::cw(i)), f->vertex(CDT::ccw(i))) == 0;
+  }
+
+  void emit_vertices() {
+    for (auto v = cdt_.finite_vertices_begin(); v != cdt_.finite_vertices_end(); ++v) {
+      v->info().index = int(out_.positions.size());
+      out_.positions.push_back(world(v));
+      out_.side.push_back({});
+    }
+  }
+
+  /// Triangles, with one vertex copy per side of every D0 edge: the faces
+  /// around a vertex are split into runs at D0 edges and at the domain's
+  /// boundary; each run after the first gets its own copy.
+  void emit_triangles() {
+    std::map<std::pair<const void*, int>, int> corner;  // (face, local vertex) -> output index
+    for (auto v = cdt_.finite_vertices_begin(); v != cdt_.finite_vertices_end(); ++v) split_vertex(v, corner);
+    for (auto f = cdt_.finite_faces_begin(); f != cdt_.finite_faces_end(); ++f) {
+      if (!f->is_in_domain()) continue;
+      std::array<int, 3> t;
+      for (int k = 0; k < 3; ++k) {
+        const auto it = corner.find({&*f, k});
+        t[std::size_t(k)] = it != corner.end() ? it->second : f->vertex(k)->info().index;
+      }
+      out_.triangles.push_back(t);
+    }
+  }
+
+  void split_vertex(Vertex v, std::map<std::pair<const void*, int>, int>& corner) {
+    std::vector<Face> ring;
+    auto fc = cdt_.incident_faces(v), done = fc;
+    do ring.push_back(fc); while (++fc != done);
+    // Separator after ring[k]: the edge it shares with ring[k+1].
+    std::vector<bool> cut(ring.size());
+    std::size_t cuts = 0;
+    for (std::size_t k = 0; k < ring.size(); ++k) {
+      const Face f = ring[k], g = ring[(k + 1) % ring.size()];
+      const int i = f->index(v);
+      cut[k] = !in_domain(cdt_, f) || !in_domain(cdt_, g) || is_d0(f, CDT::ccw(i));
+      cuts += cut[k] && in_domain(cdt_, f) && in_domain(cdt_, g);  // D0 cuts only
+    }
+    if (cuts == 0) return;
+    std::size_t start = 0;
+    while (!cut[start]) ++start;
+    int current = -1;
+    for (std::size_t n = 1; n <= ring.size(); ++n) {
+      const std::size_t k = (start + n) % ring.size();
+      if (!in_domain(cdt_, ring[k])) continue;
+      if (cut[(k + ring.size() - 1) % ring.size()]) {  // a new run: the first keeps the index
+        if (current < 0) {
+          current = v->info().index;
+        } else {
+          current = int(out_.positions.size());
+          out_.positions.push_back(out_.positions[std::size_t(v->info().index)]);
+          out_.side.push_back({});
+        }
+      }
+      corner[{&*ring[k], ring[k]->index(v)}] = current;
+      add_side(current, ring[k], v);
+    }
+  }
+
+  void add_side(int idx, Face f, Vertex v) {
+    const Point c = CGAL::centroid(f->vertex(0)->point(), f->vertex(1)->point(), f->vertex(2)->point());
+    const Vec3 d = in_.frame.to_world({c.x(), c.y()}) - out_.positions[std::size_t(v->info().index)];
+    out_.side[std::size_t(idx)] += normalize(d);
+  }
+
+  void emit_edges() {
+    for (auto e = cdt_.finite_edges_begin(); e != cdt_.finite_edges_end(); ++e) {
+      if (!cdt_.is_constrained(*e)) continue;
+      const Face f = e->first;
+      const Face g = f->neighbor(e->second);
+      const Vertex a = f->vertex(CDT::cw(e->second)), b = f->vertex(CDT::ccw(e->second));
+      const std::uint8_t kind = edge_kind(a, b);
+      if (kind != kBoundary) out_.constrained_edges.push_back({world(a), world(b), kind});
+      // Steiner points on the boundary: new vertices on a constrained edge
+      // with the domain on one side only.
+      if (in_domain(cdt_, f) == in_domain(cdt_, g)) continue;
+      for (const Vertex v : {a, b})
+        if (v->info().boundary < 0 && kind == kBoundary) out_.boundary_steiner.push_back(world(v));
+    }
+    for (Vec3& s : out_.side) s = normalize(s);
+  }
+
+  const PolygonCdtInput& in_;
+  CDT cdt_;
+  std::map<CDT::Constraint_id, std::uint8_t> kind_;
+  PolygonCdtOutput out_;
+};
+
+}  // namespace
+
+PolygonCdtOutput triangulate_constrained(const PolygonCdtInput& input) { return Builder(input).run(); }
 
 }  // namespace penumbra

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <array>
+#include <cstdint>
 #include <vector>
 
 #include "geometry/polygon.h"
@@ -10,23 +11,38 @@
 
 namespace penumbra {
 
+/// An interior constraint: a shadow boundary, with the order of its
+/// discontinuity (0, 1, 2). D0 edges split the mesh: vertices on them get one
+/// copy per side.
+struct KindedSegment {
+  Vec3 a, b;
+  std::uint8_t kind = 2;
+};
+
 struct PolygonCdtInput {
   Frame frame;                  // the polygon's plane
   std::vector<Vec3> boundary;   // closed loop, counter-clockwise about frame.n
-  std::vector<std::array<Vec3, 2>> constraints;  // interior segments (non-crossing)
+  std::vector<KindedSegment> constraints;  // pairwise non-crossing
   double max_edge = 0;          // size bound of the refinement; <= 0: no refinement
   double min_angle_deg = 20;
+  /// Constraint ends closer than this to a boundary point are snapped onto it,
+  /// so a shadow boundary meets the polygon's edge at the exact shared point.
+  double snap_tolerance = 0;
 };
 
 struct PolygonCdtOutput {
   std::vector<Vec3> positions;                 // boundary points keep their exact 3D value
+  std::vector<Vec3> side;                      // per vertex: unit direction into its side of
+                                               // a D0 edge (zero when not duplicated)
   std::vector<std::array<int, 3>> triangles;   // counter-clockwise about frame.n
   std::vector<Vec3> boundary_steiner;          // points the refinement added on the boundary
+  std::vector<KindedSegment> constrained_edges;  // interior constrained edges after refinement
 };
 
 /// Triangulates the polygon with its boundary and constraints as constrained
 /// edges, then refines it (Ruppert/Chew via CGAL's Delaunay_mesher_2) to the
-/// size and angle bounds. Throws RunError if the result is not valid.
+/// size and angle bounds; each constrained sub-edge keeps its constraint's
+/// kind, and vertices on D0 edges are duplicated per side.
 PolygonCdtOutput triangulate_constrained(const PolygonCdtInput& input);
 
 }  // namespace penumbra
