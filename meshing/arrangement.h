@@ -28,9 +28,13 @@ struct ReceiverArrangement {
   std::size_t vertices = 0, faces = 0, input_segments = 0, dropped_segments = 0;
 };
 
-/// Builds the arrangement of the boundary loop and the traces (zero-length
-/// and duplicate segments dropped first) and reads back its edges in double.
+/// Builds the arrangement of the boundary loop and the traces and reads back
+/// its edges in double. Trace ends closer than `tol` to each other or to a
+/// corner are welded first, segments shorter than `tol` dropped (the traces
+/// are computed in double, so ends meant to coincide differ by rounding), and
+/// arrangement edges shorter than `tol` are collapsed after (two nearly
+/// coincident lines cross at slivers no mesh should resolve).
 ReceiverArrangement build_receiver_arrangement(std::span<const Vec2> boundary,
-                                               std::span<const LabeledSegment2> traces);
+                                               std::span<const LabeledSegment2> traces, double tol);
 
 }  // namespace penumbra

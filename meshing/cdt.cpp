@@ -69,17 +69,13 @@ class Builder {
 
   PolygonCdtOutput run() {
     insert_input();
-    if (in_.max_edge > 0) {
-      const double s = std::sin(in_.min_angle_deg * 3.14159265358979323846 / 180.0);
-      // No seeds: faces reachable from infinity without crossing a
-      // constraint are outside; the polygon is refined.
-      CGAL::refine_Delaunay_mesh_2(cdt_, Criteria(s * s, in_.max_edge));
-    }
+    if (in_.max_edge > 0) refine();
     mark_domain(cdt_);
     emit_vertices();
     emit_triangles();
     emit_edges();
     if (out_.triangles.empty()) throw RunError("constrained triangulation produced no triangle");
+    out_.refinement_truncated = truncated_;
     return std::move(out_);
   }
 
@@ -91,6 +87,34 @@ class Builder {
     return b >= 0 ? in_.boundary[std::size_t(b)] : in_.frame.to_world({v->point().x(), v->point().y()});
   }
 
+  /// Delaunay refinement, step by step so a runaway (tiny input features
+  /// cascading) stops at a vertex budget instead of hanging: 64 times the
+  /// vertices a uniform mesh of the polygon needs, plus a floor.
+  void refine() {
+    const double s = std::sin(in_.min_angle_deg * 3.14159265358979323846 / 180.0);
+    CGAL::Delaunay_mesher_2<CDT, Criteria> mesher(cdt_, Criteria(s * s, in_.max_edge));
+    // No seeds: faces reachable from infinity without crossing a constraint
+    // are outside; the polygon is refined.
+    mesher.init();
+    const double area = std::abs(signed_area(loop_));
+    const std::size_t budget =
+        std::size_t(64.0 * area / (0.43 * in_.max_edge * in_.max_edge)) + 64 * cdt_.number_of_vertices() + 10000;
+    // Steps that insert nothing (a refinement point that rounds onto an
+    // existing vertex near a nearly degenerate face) can cycle forever: the
+    // refinement also stops after 4096 steps in a row without a new vertex.
+    std::size_t stalled = 0, last = cdt_.number_of_vertices();
+    while (!mesher.is_refinement_done()) {
+      if (cdt_.number_of_vertices() > budget || stalled > 4096) {
+        truncated_ = true;
+        break;
+      }
+      mesher.step_by_step_refine_mesh();
+      const std::size_t now = cdt_.number_of_vertices();
+      stalled = now == last ? stalled + 1 : 0;
+      last = now;
+    }
+  }
+
   /// A constraint end near a boundary point becomes that point exactly.
   Vec3 snap(const Vec3& p) const {
     for (const Vec3& q : in_.boundary)
@@ -99,7 +123,9 @@ class Builder {
   }
 
   Vertex insert_point(const Vec3& p, int boundary_index) {
-    const Vertex v = cdt_.insert(to_cgal(in_.frame.to_local(p)));
+    const Vec2 q = in_.frame.to_local(p);
+    if (boundary_index >= 0) loop_.push_back(q);
+    const Vertex v = cdt_.insert(to_cgal(q));
     if (boundary_index >= 0) v->info().boundary = boundary_index;
     return v;
   }
@@ -111,8 +137,10 @@ class Builder {
       const Vertex a = loop[i], b = loop[(i + 1) % loop.size()];
       if (a != b) kind_[cdt_.insert_constraint(a, b)] = kBoundary;
     }
+    for (const Vec3& p : in_.interior_points) insert_point(p, -1);
     for (const KindedSegment& s : in_.constraints) {
       const Vec3 a = snap(s.a), b = snap(s.b);
+      if (!is_finite(a) || !is_finite(b) || distance(a, b) <= in_.snap_tolerance) continue;
       const Vertex va = insert_point(a, -1), vb = insert_point(b, -1);
       if (va != vb) kind_[cdt_.insert_constraint(va, vb)] = s.kind;
     }
@@ -135,6 +163,7 @@ class Builder {
     for (auto v = cdt_.finite_vertices_begin(); v != cdt_.finite_vertices_end(); ++v) {
       v->info().index = int(out_.positions.size());
       out_.positions.push_back(world(v));
+      if (v->info().boundary < 0) out_.interior_vertices.push_back(out_.positions.back());
       out_.side.push_back({});
     }
   }
@@ -215,6 +244,8 @@ class Builder {
 
   const PolygonCdtInput& in_;
   CDT cdt_;
+  std::vector<Vec2> loop_;
+  bool truncated_ = false;
   std::map<CDT::Constraint_id, std::uint8_t> kind_;
   PolygonCdtOutput out_;
 };

@@ -8,21 +8,15 @@
 
 #include "geometry/polygon.h"
 #include "geometry/vec.h"
+#include "meshing/discontinuity.h"
 
 namespace penumbra {
-
-/// An interior constraint: a shadow boundary, with the order of its
-/// discontinuity (0, 1, 2). D0 edges split the mesh: vertices on them get one
-/// copy per side.
-struct KindedSegment {
-  Vec3 a, b;
-  std::uint8_t kind = 2;
-};
 
 struct PolygonCdtInput {
   Frame frame;                  // the polygon's plane
   std::vector<Vec3> boundary;   // closed loop, counter-clockwise about frame.n
   std::vector<KindedSegment> constraints;  // pairwise non-crossing
+  std::vector<Vec3> interior_points;  // extra vertices to insert as they are
   double max_edge = 0;          // size bound of the refinement; <= 0: no refinement
   double min_angle_deg = 20;
   /// Constraint ends closer than this to a boundary point are snapped onto it,
@@ -36,7 +30,9 @@ struct PolygonCdtOutput {
                                                // a D0 edge (zero when not duplicated)
   std::vector<std::array<int, 3>> triangles;   // counter-clockwise about frame.n
   std::vector<Vec3> boundary_steiner;          // points the refinement added on the boundary
+  std::vector<Vec3> interior_vertices;         // every vertex not on the boundary loop
   std::vector<KindedSegment> constrained_edges;  // interior constrained edges after refinement
+  bool refinement_truncated = false;           // the vertex budget stopped the refinement
 };
 
 /// Triangulates the polygon with its boundary and constraints as constrained

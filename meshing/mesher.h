@@ -7,10 +7,13 @@
 
 #include "geometry/mesh.h"
 #include "geometry/vec.h"
+#include "meshing/discontinuity.h"
 
 namespace penumbra {
 
 struct Scene;
+class Visibility;
+class PairTable;
 
 struct MeshingOptions {
   /// Longest element edge, in scene units. <= 0: chosen from the scene size.
@@ -18,9 +21,12 @@ struct MeshingOptions {
   /// Smallest angle the Delaunay refinement aims for (degrees). CGAL's
   /// refinement is guaranteed to terminate below 20.7 degrees.
   double min_angle_deg = 20.0;
-  /// Rounds of cross-polygon conforming (points the refinement adds on a
-  /// shared edge are added to the neighbour and both are meshed again).
-  int max_conforming_rounds = 16;
+  /// Rounds of cross-polygon conforming in which polygons are refined again
+  /// (points the refinement adds on a shared edge go to the neighbour and
+  /// both are meshed again). After them, a polygon that gains boundary points
+  /// is re-triangulated with its earlier vertices kept and no refinement, so
+  /// the process always ends, conforming.
+  int refining_rounds = 3;
 };
 
 /// The max_edge used when none is given: 1/24 of the scene's size.
@@ -41,5 +47,36 @@ struct MeshingStats {
 /// same position, in every polygon whose boundary passes through it, so there
 /// are no T-vertices and no cracks.
 Mesh mesh_uniform(const Scene& scene, const MeshingOptions& options, MeshingStats* stats = nullptr);
+
+}  // namespace penumbra
+
+namespace penumbra {
+
+struct DiscontinuityStats {
+  std::size_t traced[3] = {0, 0, 0};            // traced segments by kind (D0, D1, D2)
+  std::size_t arrangement_edges[3] = {0, 0, 0};  // after intersection and splitting
+  std::size_t arrangement_vertices = 0, arrangement_faces = 0;
+  std::size_t pairs_traced = 0;
+  /// Partial pairs with two or more occluders: where EEE events can occur.
+  /// EEE events are skipped (not traced); this counts where that matters.
+  std::size_t eee_candidate_pairs = 0;
+  double events_s = 0, arrangement_s = 0, triangulation_s = 0;
+};
+
+struct DiscontinuityMesh {
+  Mesh mesh;
+  std::vector<std::vector<TracedSegment>> traces;  // per receiver polygon
+  std::vector<std::vector<KindedSegment>> edges;   // per polygon: constrained interior mesh edges
+  DiscontinuityStats stats;
+  MeshingStats meshing;
+};
+
+/// Discontinuity mesh: for every partial (light, receiver) pair the VE/EV
+/// critical surfaces and contact edges are traced onto the receiver, cut into
+/// an exact arrangement per receiver, and become constrained edges of a
+/// refined Delaunay triangulation, conforming across shared edges, with
+/// vertices on D0 edges duplicated per side.
+DiscontinuityMesh mesh_discontinuity(const Scene& scene, const Visibility& vis, const PairTable& pairs,
+                                     const MeshingOptions& options, const EventOptions& events = {});
 
 }  // namespace penumbra

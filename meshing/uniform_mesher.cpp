@@ -1,13 +1,11 @@
-// The uniform mesher: every polygon refined to a size bound, conforming
-// across shared edges.
+// Meshing every polygon to a size bound, conforming across shared edges;
+// with no constraints this is the uniform mesher.
 #include <algorithm>
 #include <set>
 
 #include <tbb/parallel_for.h>
 
-#include "meshing/cdt.h"
-#include "meshing/conforming.h"
-#include "meshing/mesher.h"
+#include "meshing/polygon_mesher.h"
 #include "scene/scene.h"
 #include "util/error.h"
 #include "util/log.h"
@@ -16,59 +14,86 @@ namespace penumbra {
 
 double default_max_edge(const Scene& scene) { return scene.size() / 24.0; }
 
-namespace {
-
-/// Tolerance for "this point lies on that edge" when conforming: OBJ
-/// exporters write 6-7 significant digits, so points meant to coincide can
-/// differ by ~1e-7 of the scene; the scene's own length tolerance is the floor.
 double conforming_tolerance(const Scene& scene) {
   return std::max(SceneTolerances::of(scene).length, scene.size() * 1e-7);
 }
 
+double feature_tolerance(const Scene& scene) {
+  return std::max(conforming_tolerance(scene), 1e-5 * scene.size());
+}
+
+namespace {
+
+/// `previous`: the polygon's earlier mesh when it is only to take new boundary
+/// points (its vertices are kept, nothing is refined), else null.
 PolygonCdtOutput mesh_one(const Scene& scene, const ConformingBoundary& cb, int p,
-                          const MeshingOptions& opt) {
+                          const std::vector<KindedSegment>& constraints, const MeshingOptions& opt,
+                          const PolygonCdtOutput* previous) {
   PolygonCdtInput in;
-  const auto& corners = cb.corners(p);
-  in.frame = Frame::from_polygon(corners);
+  in.frame = Frame::from_polygon(cb.corners(p));
   in.boundary = cb.boundary(p);
-  in.max_edge = opt.max_edge;
+  in.constraints = constraints;
+  in.max_edge = previous ? 0.0 : opt.max_edge;
+  if (previous) in.interior_points = previous->interior_vertices;
   in.min_angle_deg = opt.min_angle_deg;
+  in.snap_tolerance = conforming_tolerance(scene);
   try {
     return triangulate_constrained(in);
   } catch (const std::exception& e) {
+    const auto& poly = scene.polygons[std::size_t(p)];
     throw RunError(fmt::format("meshing failed on polygon {} (OBJ face {}, line {}): {}; "
                                "reproduce with --threads 1",
-                               p, scene.polygons[std::size_t(p)].obj_face,
-                               scene.polygons[std::size_t(p)].line, e.what()));
+                               p, poly.obj_face, poly.line, e.what()));
   }
+}
+
+Mesh assemble(const std::vector<PolygonCdtOutput>& parts) {
+  Mesh mesh;
+  bool sides = false;
+  for (const auto& part : parts)
+    for (const Vec3& s : part.side) sides = sides || s != Vec3{};
+  for (std::size_t p = 0; p < parts.size(); ++p) {
+    const auto& part = parts[p];
+    const int base = int(mesh.positions.size());
+    mesh.positions.insert(mesh.positions.end(), part.positions.begin(), part.positions.end());
+    mesh.vertex_polygon.insert(mesh.vertex_polygon.end(), part.positions.size(), int(p));
+    if (sides) mesh.vertex_side.insert(mesh.vertex_side.end(), part.side.begin(), part.side.end());
+    for (const auto& t : part.triangles) {
+      mesh.triangles.push_back({base + t[0], base + t[1], base + t[2]});
+      mesh.triangle_polygon.push_back(int(p));
+    }
+  }
+  return mesh;
 }
 
 }  // namespace
 
-Mesh mesh_uniform(const Scene& scene, const MeshingOptions& options, MeshingStats* stats) {
+Mesh mesh_polygons(const Scene& scene, ConformingBoundary& cb,
+                   const std::vector<std::vector<KindedSegment>>& constraints,
+                   const MeshingOptions& opt, MeshingStats* stats,
+                   std::vector<std::vector<KindedSegment>>* edges) {
   Timer timer;
-  MeshingOptions opt = options;
-  if (!(opt.max_edge > 0)) opt.max_edge = default_max_edge(scene);
   const std::size_t n = scene.polygons.size();
-  ConformingBoundary cb(scene, conforming_tolerance(scene));
-  cb.subdivide(opt.max_edge);
-
+  const std::vector<KindedSegment> none;
+  const auto constraints_of = [&](int p) -> const std::vector<KindedSegment>& {
+    return std::size_t(p) < constraints.size() ? constraints[std::size_t(p)] : none;
+  };
   std::vector<PolygonCdtOutput> parts(n);
   std::vector<int> todo(n);
   for (std::size_t p = 0; p < n; ++p) todo[p] = int(p);
   int rounds = 0;
-  Progress progress("mesh (uniform)", n);
+  Progress progress("triangulate", n);
   while (!todo.empty()) {
-    if (++rounds > opt.max_conforming_rounds)
-      throw RunError(fmt::format("meshing did not conform after {} rounds ({} polygons still gaining "
-                                 "boundary points, first {})",
-                                 opt.max_conforming_rounds, todo.size(), todo.front()));
+    const bool refine = ++rounds <= opt.refining_rounds;
+    if (rounds > opt.refining_rounds + 2)  // a round without refinement adds no point
+      throw RunError(fmt::format("meshing did not conform ({} polygons still gaining boundary points, "
+                                 "first {})", todo.size(), todo.front()));
     tbb::parallel_for(std::size_t(0), todo.size(), [&](std::size_t k) {
-      parts[std::size_t(todo[k])] = mesh_one(scene, cb, todo[k], opt);
+      const std::size_t p = std::size_t(todo[k]);
+      const PolygonCdtOutput previous = refine ? PolygonCdtOutput{} : parts[p];
+      parts[p] = mesh_one(scene, cb, todo[k], constraints_of(todo[k]), opt, refine ? nullptr : &previous);
       if (rounds == 1) progress.advance();
     });
-    // Points the refinement put on a boundary go to every polygon sharing
-    // that edge; those polygons are meshed again with the point as input.
     // Serial and in polygon order, so the result is the same at any thread count.
     std::set<int> again;
     for (int p : todo)
@@ -77,17 +102,14 @@ Mesh mesh_uniform(const Scene& scene, const MeshingOptions& options, MeshingStat
     todo.assign(again.begin(), again.end());
   }
   progress.done();
-
-  Mesh mesh;
-  for (std::size_t p = 0; p < n; ++p) {
-    const auto& part = parts[p];
-    const int base = int(mesh.positions.size());
-    mesh.positions.insert(mesh.positions.end(), part.positions.begin(), part.positions.end());
-    mesh.vertex_polygon.insert(mesh.vertex_polygon.end(), part.positions.size(), int(p));
-    for (const auto& t : part.triangles) {
-      mesh.triangles.push_back({base + t[0], base + t[1], base + t[2]});
-      mesh.triangle_polygon.push_back(int(p));
-    }
+  for (std::size_t p = 0; p < n; ++p)
+    if (parts[p].refinement_truncated)
+      log_warning("polygon {} (OBJ face {}, line {}): refinement stopped at its vertex budget; "
+                  "tiny features make some triangles exceed the size or angle bound",
+                  p, scene.polygons[p].obj_face, scene.polygons[p].line);
+  if (edges) {
+    edges->assign(n, {});
+    for (std::size_t p = 0; p < n; ++p) (*edges)[p] = parts[p].constrained_edges;
   }
   if (stats) {
     stats->polygons = n;
@@ -96,7 +118,15 @@ Mesh mesh_uniform(const Scene& scene, const MeshingOptions& options, MeshingStat
     stats->seconds = timer.seconds();
     for (std::size_t p = 0; p < n; ++p) stats->boundary_points += cb.boundary(int(p)).size();
   }
-  return mesh;
+  return assemble(parts);
+}
+
+Mesh mesh_uniform(const Scene& scene, const MeshingOptions& options, MeshingStats* stats) {
+  MeshingOptions opt = options;
+  if (!(opt.max_edge > 0)) opt.max_edge = default_max_edge(scene);
+  ConformingBoundary cb(scene, conforming_tolerance(scene));
+  cb.subdivide(opt.max_edge);
+  return mesh_polygons(scene, cb, {}, opt, stats);
 }
 
 }  // namespace penumbra

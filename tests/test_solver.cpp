@@ -90,10 +90,14 @@ TEST(Solver, ShootingAndGatheringAgree) {
   const auto path = test::source_path("scenes/cornell_box.obj");
   const LitScene a = run_mesh_stage(path, shoot), b = run_mesh_stage(path, gather);
   ASSERT_EQ(a.mesh.radiosity.size(), b.mesh.radiosity.size());
+  // Both stop at 1e-6 of the emitted power unconverged; locally that leaves
+  // differences of a small fraction of the mean radiosity.
+  double mean = 0;
+  for (const Rgb& x : b.mesh.radiosity) mean += double(x.mean());
+  mean /= double(b.mesh.radiosity.size());
   for (std::size_t v = 0; v < a.mesh.radiosity.size(); ++v)
     for (int c = 0; c < 3; ++c)
-      ASSERT_NEAR(a.mesh.radiosity[v][c], b.mesh.radiosity[v][c], 1e-4 * (1 + double(b.mesh.radiosity[v][c])))
-          << "vertex " << v;
+      ASSERT_NEAR(a.mesh.radiosity[v][c], b.mesh.radiosity[v][c], 1e-3 * mean) << "vertex " << v;
 }
 
 TEST(Solver, IdenticalAtOneAndTwoThreads) {

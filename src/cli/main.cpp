@@ -26,7 +26,10 @@ struct CommonOptions {
 };
 
 struct MeshCli {
-  std::string mesh = "uniform";
+  std::string mesh = "discontinuity";
+  std::string direct = "exact";
+  bool no_trim = false;
+  bool stats = false;
   std::string solver = "shooting";
   MeshCommandOptions opt;
   std::string report;
@@ -40,8 +43,12 @@ void add_common(CLI::App& app, CommonOptions& c) {
 }
 
 void add_mesh_options(CLI::App& app, MeshCli& m) {
-  app.add_option("--mesh", m.mesh, "mesher: uniform (discontinuity: not in this build yet)")
+  app.add_option("--mesh", m.mesh, "mesher: discontinuity (shadow boundaries as element edges) or uniform")
       ->check(CLI::IsMember({"discontinuity", "uniform"}));
+  app.add_option("--direct", m.direct, "direct light where occluded: exact (backprojection) or sampled (rays)")
+      ->check(CLI::IsMember({"exact", "sampled"}));
+  app.add_flag("--no-trim", m.no_trim, "keep critical surfaces untrimmed by visibility");
+  app.add_flag("--stats", m.stats, "print per-stage counters on stderr");
   app.add_option("--max-edge", m.opt.max_edge, "longest element edge, scene units (default: size/24)")
       ->check(CLI::PositiveNumber);
   app.add_option("--bounces", m.opt.solver.bounces, "indirect bounces (0: emission + direct only; default: converge)")
@@ -62,6 +69,8 @@ void add_mesh_options(CLI::App& app, MeshCli& m) {
 MeshCommandOptions finish(MeshCli& m) {
   m.opt.mesh = m.mesh == "uniform" ? MeshMethod::uniform : MeshMethod::discontinuity;
   m.opt.solver.method = m.solver == "gathering" ? SolverMethod::gathering : SolverMethod::shooting;
+  m.opt.direct_method = m.direct == "sampled" ? DirectMethod::sampled : DirectMethod::exact;
+  m.opt.trim_events = !m.no_trim;
   return m.opt;
 }
 
@@ -84,6 +93,26 @@ void require_readable(const std::string& path) {
   if (!std::filesystem::is_regular_file(path)) throw InputError(path, 0, "no such file");
 }
 
+void print_stats(const LitScene& lit) {
+  const auto& d = lit.discontinuities;
+  const auto& p = lit.pairs;
+  std::fprintf(stderr,
+               "penumbra stats: mesh %s (max edge %.6g), direct %s\n"
+               "  pairs: %zu total, %zu culled, %zu unoccluded, %zu partial, %zu umbra\n"
+               "  traced segments: d0 %zu, d1 %zu, d2 %zu (EEE skipped; %zu pairs with 2+ occluders)\n"
+               "  arrangement: %zu vertices, %zu faces, edges d0 %zu d1 %zu d2 %zu\n"
+               "  mesh: %zu vertices, %zu triangles; rays %llu\n"
+               "  seconds: events %.3f, arrangement %.3f, triangulation %.3f, mesh %.3f, direct %.3f, solve %.3f\n"
+               "  solver: %s, %d iterations, residual %.3g\n",
+               lit.mesh_method.c_str(), lit.max_edge, lit.direct_method.c_str(), p.total, p.culled,
+               p.unoccluded, p.partial, p.umbra, d.traced[0], d.traced[1], d.traced[2], d.eee_candidate_pairs,
+               d.arrangement_vertices, d.arrangement_faces, d.arrangement_edges[0], d.arrangement_edges[1],
+               d.arrangement_edges[2], lit.mesh.vertex_count(), lit.mesh.triangle_count(),
+               static_cast<unsigned long long>(lit.rays), d.events_s, d.arrangement_s, d.triangulation_s,
+               lit.timings.mesh, lit.timings.direct, lit.timings.solve, lit.solve.method.c_str(),
+               lit.solve.iterations, lit.solve.residual);
+}
+
 ReportInput report_of(const LitScene& lit, const std::string& command, int threads) {
   ReportInput r;
   r.lit = &lit;
@@ -101,6 +130,7 @@ int cmd_mesh(const std::string& scene_path, const std::string& out, MeshCli& m, 
   Timer total;
   require_readable(scene_path);
   LitScene lit = run_mesh_stage(scene_path, finish(m));
+  if (m.stats) print_stats(lit);
   std::vector<Rgb> radiance;
   for (const Rgb& b : lit.mesh.radiosity) radiance.push_back(b * float(1.0 / kPi));
   PlyWriteOptions po;
@@ -153,6 +183,7 @@ int cmd_render(const std::string& input, const std::string& out, MeshCli& m, con
     return 0;
   }
   LitScene lit = run_mesh_stage(input, finish(m));
+  if (m.stats) print_stats(lit);
   const Image img = render_lit_mesh(lit.mesh, cam, r.spp, &lit.timings.render);
   write_images(out, r, img);
   if (!r.lit_out.empty()) write_ply(r.lit_out, lit.mesh, polygon_obj_faces(lit.scene));

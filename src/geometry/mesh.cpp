@@ -22,6 +22,10 @@ void Mesh::append(const Mesh& other) {
   positions.insert(positions.end(), other.positions.begin(), other.positions.end());
   vertex_polygon.insert(vertex_polygon.end(), other.vertex_polygon.begin(), other.vertex_polygon.end());
   radiosity.insert(radiosity.end(), other.radiosity.begin(), other.radiosity.end());
+  if (!other.vertex_side.empty() || !vertex_side.empty()) {
+    vertex_side.resize(std::size_t(base));
+    for (std::size_t v = 0; v < other.vertex_count(); ++v) vertex_side.push_back(other.side_of(v));
+  }
   for (const auto& t : other.triangles) triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
   triangle_polygon.insert(triangle_polygon.end(), other.triangle_polygon.begin(),
                           other.triangle_polygon.end());

@@ -2,6 +2,8 @@
 
 #include <filesystem>
 
+#include <tbb/parallel_for.h>
+
 #include "meshing/mesher.h"
 #include "render/renderer.h"
 #include "scene/obj_loader.h"
@@ -22,6 +24,44 @@ LitScene run_mesh_stage(const std::string& scene_path, const MeshCommandOptions&
   return lit;
 }
 
+namespace {
+
+void copy_stats(const DiscontinuityMesh& dm, LitScene& lit) {
+  auto& d = lit.discontinuities;
+  for (int k = 0; k < 3; ++k) {
+    d.traced[k] = dm.stats.traced[k];
+    d.arrangement_edges[k] = dm.stats.arrangement_edges[k];
+  }
+  d.arrangement_vertices = dm.stats.arrangement_vertices;
+  d.arrangement_faces = dm.stats.arrangement_faces;
+  d.pairs_traced = dm.stats.pairs_traced;
+  d.eee_candidate_pairs = dm.stats.eee_candidate_pairs;
+  d.events_s = dm.stats.events_s;
+  d.arrangement_s = dm.stats.arrangement_s;
+  d.triangulation_s = dm.stats.triangulation_s;
+  lit.boundary_edges.assign(dm.edges.size(), {});
+  lit.boundary_edge_kinds.assign(dm.edges.size(), {});
+  for (std::size_t p = 0; p < dm.edges.size(); ++p)
+    for (const auto& e : dm.edges[p]) {
+      lit.boundary_edges[p].push_back({e.a, e.b});
+      lit.boundary_edge_kinds[p].push_back(e.kind);
+    }
+}
+
+/// The candidate occluders of every partial (light, receiver) pair, for the
+/// exact direct light: light-major, `n` receivers per light.
+std::vector<std::vector<int>> pair_occluders(const Scene& s, const PairTable& pairs) {
+  const std::size_t n = s.polygons.size();
+  std::vector<std::vector<int>> occ(s.lights.size() * n);
+  tbb::parallel_for(std::size_t(0), occ.size(), [&](std::size_t k) {
+    const int l = s.lights[k / n], r = int(k % n);
+    if (pairs(l, r) == PairClass::partial) classify_pair(s, l, r, &occ[k]);
+  });
+  return occ;
+}
+
+}  // namespace
+
 LitScene run_mesh_stage(Scene scene, const MeshCommandOptions& options) {
   LitScene lit;
   lit.scene = std::move(scene);
@@ -30,27 +70,46 @@ LitScene run_mesh_stage(Scene scene, const MeshCommandOptions& options) {
   Timer total;
 
   Timer t;
-  MeshingOptions mopt;
-  mopt.max_edge = options.max_edge > 0 ? options.max_edge : default_max_edge(s);
-  lit.max_edge = mopt.max_edge;
-  if (options.mesh == MeshMethod::discontinuity)
-    throw RunError("--mesh discontinuity is not available yet in this build; use --mesh uniform");
-  lit.mesh_method = "uniform";
-  lit.mesh = mesh_uniform(s, mopt);
-  lit.timings.mesh = t.seconds();
-
-  t.reset();
   const auto bvh = build_scene_visibility(s);
   const PairTable pairs(s);
   lit.pairs = pairs.light_pair_counts();
-  const auto direct = direct_irradiance(s, lit.mesh, *bvh, pairs, options.direct);
+  MeshingOptions mopt;
+  mopt.max_edge = options.max_edge > 0 ? options.max_edge : default_max_edge(s);
+  lit.max_edge = mopt.max_edge;
+  if (options.mesh == MeshMethod::discontinuity) {
+    lit.mesh_method = "discontinuity";
+    EventOptions eo;
+    eo.trim = options.trim_events;
+    DiscontinuityMesh dm = mesh_discontinuity(s, *bvh, pairs, mopt, eo);
+    copy_stats(dm, lit);
+    lit.mesh = std::move(dm.mesh);
+  } else {
+    lit.mesh_method = "uniform";
+    lit.mesh = mesh_uniform(s, mopt);
+  }
+  lit.timings.mesh = t.seconds();
+
+  t.reset();
+  DirectOptions dopt = options.direct;
+  std::vector<std::vector<int>> occluders;
+  lit.direct_method = options.direct_method == DirectMethod::exact ? "exact" : "sampled";
+  if (options.direct_method == DirectMethod::exact) {
+    occluders = pair_occluders(s, pairs);
+    const std::size_t n = s.polygons.size();
+    std::vector<int> light_index(n, -1);
+    for (std::size_t k = 0; k < s.lights.size(); ++k) light_index[std::size_t(s.lights[k])] = int(k);
+    dopt.partial_factor = [&, n, light_index](const Vec3& p, const Vec3& nrm, int l, int r) {
+      const auto& occ = occluders[std::size_t(light_index[std::size_t(l)]) * n + std::size_t(r)];
+      return visible_light_factor(s, p, nrm, l, occ).factor;
+    };
+  }
+  const auto direct = direct_irradiance(s, lit.mesh, *bvh, pairs, dopt);
   lit.timings.direct = t.seconds();
-  const std::uint64_t direct_rays = bvh->rays_cast();
 
   t.reset();
   lit.solve = solve_radiosity(s, lit.mesh, *bvh, pairs, direct, options.solver);
   lit.timings.solve = t.seconds();
-  lit.rays = direct_rays + lit.solve.rays;
+  lit.rays = bvh->rays_cast();  // trimming, direct light and solve
   lit.timings.total = total.seconds();
   log_info("{} polygons, {} lights, {} elements, {} vertices; solver {} in {} iterations, residual {:.3g}",
            s.polygons.size(), s.lights.size(), lit.mesh.triangle_count(), lit.mesh.vertex_count(),

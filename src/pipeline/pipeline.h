@@ -21,11 +21,25 @@ namespace penumbra {
 
 enum class MeshMethod { uniform, discontinuity };
 
+enum class DirectMethod { exact, sampled };
+
 struct MeshCommandOptions {
-  MeshMethod mesh = MeshMethod::uniform;
+  MeshMethod mesh = MeshMethod::discontinuity;
   double max_edge = 0;  // <= 0: default_max_edge(scene)
+  /// exact: backprojection (visible part of the light, exact polygon
+  /// difference) for partial pairs; sampled: stratified shadow rays.
+  DirectMethod direct_method = DirectMethod::exact;
   DirectOptions direct;
   SolverOptions solver;
+  bool trim_events = true;
+};
+
+/// Counters of the discontinuity mesher, for the report and --stats.
+struct DiscontinuityCounts {
+  std::size_t traced[3] = {0, 0, 0};
+  std::size_t arrangement_edges[3] = {0, 0, 0};
+  std::size_t arrangement_vertices = 0, arrangement_faces = 0, pairs_traced = 0, eee_candidate_pairs = 0;
+  double events_s = 0, arrangement_s = 0, triangulation_s = 0;
 };
 
 struct Timings {
@@ -42,6 +56,11 @@ struct LitScene {
   std::uint64_t rays = 0;  // shadow rays of direct light and solve
   double max_edge = 0;
   std::string mesh_method;
+  std::string direct_method;
+  DiscontinuityCounts discontinuities;
+  /// Per polygon: the constrained interior mesh edges (shadow boundaries).
+  std::vector<std::vector<std::array<Vec3, 2>>> boundary_edges;
+  std::vector<std::vector<std::uint8_t>> boundary_edge_kinds;
   std::vector<std::string> warnings;
 };
 

@@ -43,7 +43,20 @@ void write_report(const std::string& path, const ReportInput& in) {
               {"escaped", s.escaped.mean()}, {"emitted_rgb", rgb(s.emitted)},
               {"absorbed_rgb", rgb(s.absorbed)}, {"escaped_rgb", rgb(s.escaped)},
               {"form_factor_matrix_stored", s.matrix_stored}};
-    j["mesh"] = {{"method", lit->mesh_method}, {"max_edge", lit->max_edge}};
+    const DiscontinuityCounts& d = lit->discontinuities;
+    counts["discontinuities"] = {{"d0", d.traced[0]}, {"d1", d.traced[1]}, {"d2", d.traced[2]},
+                                 {"arrangement_edges", {{"d0", d.arrangement_edges[0]},
+                                                        {"d1", d.arrangement_edges[1]},
+                                                        {"d2", d.arrangement_edges[2]}}},
+                                 {"arrangement_vertices", d.arrangement_vertices},
+                                 {"arrangement_faces", d.arrangement_faces},
+                                 {"pairs_traced", d.pairs_traced},
+                                 {"eee", "skipped"},
+                                 {"eee_candidate_pairs", d.eee_candidate_pairs}};
+    j["mesh"] = {{"method", lit->mesh_method}, {"max_edge", lit->max_edge},
+                 {"direct", lit->direct_method}};
+    j["stage_timings_s"] = {{"events", d.events_s}, {"arrangement", d.arrangement_s},
+                            {"triangulation", d.triangulation_s}};
     j["warnings"] = lit->warnings;
   }
   j["counts"] = counts;

@@ -17,17 +17,23 @@ std::vector<RgbD> direct_irradiance(const Scene& scene, const Mesh& mesh, const 
   Progress progress("direct light", mesh.vertex_count());
   tbb::parallel_for(std::size_t(0), mesh.vertex_count(), [&](std::size_t v) {
     const int receiver = mesh.vertex_polygon[v];
-    const Vec3& p = mesh.positions[v];
+    // A vertex copy on a D0 edge is evaluated a hair inside its own side, so
+    // each copy gets the limit from that side (1e-7 of the scene moves the
+    // value by a relative O(1e-7), far below every tolerance that matters).
+    const Vec3 p = mesh.positions[v] + mesh.side_of(v) * (1e-7 * scene.size());
     const Vec3& n = scene.polygons[std::size_t(receiver)].normal;
     RgbD sum;
     for (int l : scene.lights) {
       const PairClass c = pairs(l, receiver);
       if (c == PairClass::culled || c == PairClass::umbra) continue;
       const ScenePolygon& light = scene.polygons[std::size_t(l)];
-      const double f = c == PairClass::unoccluded
-                           ? point_front_form_factor(p, n, light.vertices, light.normal)
-                           : point_light_factor(p, n, light, vis, options.light_samples,
-                                                hash_ids(v, std::uint64_t(l), 0xd1ec7));
+      double f;
+      if (c == PairClass::unoccluded)
+        f = point_front_form_factor(p, n, light.vertices, light.normal);
+      else if (options.partial_factor)
+        f = options.partial_factor(p, n, l, receiver);
+      else
+        f = point_light_factor(p, n, light, vis, options.light_samples, hash_ids(v, std::uint64_t(l), 0xd1ec7));
       sum += scene.material_of(l).emitted_radiosity() * f;
     }
     h[v] = sum;

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -14,9 +15,14 @@ struct Mesh;
 class Visibility;
 class PairTable;
 
+struct Vec3;
+
 struct DirectOptions {
   /// Stratified shadow rays per (vertex, light) when the pair may be occluded.
   int light_samples = 64;
+  /// When set, the factor for a partial (light, receiver) pair at point p with
+  /// normal n, used instead of ray sampling (exact backprojection).
+  std::function<double(const Vec3& p, const Vec3& n, int light, int receiver)> partial_factor;
 };
 
 /// Irradiance H (W/m^2) at every mesh vertex from every light: exact analytic

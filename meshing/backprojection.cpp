@@ -1,0 +1,433 @@
+// The visible part of a light seen from a point, by backprojection
+// (Drettakis & Fiume 1994, "A fast shadow algorithm for area light sources
+// using backprojection", SIGGRAPH '94; Stewart & Ghali 1994, "Fast computation
+// of shadow boundaries using spatial coherence and backprojections",
+// SIGGRAPH '94).
+//
+// Every occluder is cut to the slab strictly between the light's plane and
+// the plane through p parallel to it, and projected centrally from p onto the
+// light's plane. The light minus the union of those projections is exactly
+// the part of the light p sees; its form factor is Lambert's contour formula
+// summed over the region's boundaries (outer loops minus holes). The polygon
+// Boolean work is exact (CGAL EPECK); everything else is double.
+#include <CGAL/Boolean_set_operations_2.h>
+#include <CGAL/Exact_predicates_exact_constructions_kernel.h>
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/Polygon_set_2.h>
+#include <CGAL/convex_hull_2.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <iterator>
+#include <vector>
+
+#include "geometry/polygon.h"
+#include "meshing/discontinuity.h"
+#include "radiosity/form_factor.h"
+#include "scene/scene.h"
+
+namespace penumbra {
+namespace {
+
+// Predicates on double input (hull, containment) are exact with EPICK; the
+// Boolean operations construct intersection points and need EPECK
+// (TOOLCHAIN.md pitfall 6). Neither leaves this file.
+using Ik = CGAL::Exact_predicates_inexact_constructions_kernel;
+using Ek = CGAL::Exact_predicates_exact_constructions_kernel;
+using ExactPolygon = CGAL::Polygon_2<Ek>;
+using ExactPolygonWithHoles = CGAL::Polygon_with_holes_2<Ek>;
+using ExactPolygonSet = CGAL::Polygon_set_2<Ek>;
+
+/// The half-space dot(a, w) + b >= 0 over w = x - p (p-relative coordinates
+/// keep every test accurate far from the origin).
+struct HalfSpace {
+  Vec3 a;
+  double b = 0;
+  double operator()(const Vec3& w) const { return dot(a, w) + b; }
+};
+
+struct Box2 {
+  Vec2 lo{HUGE_VAL, HUGE_VAL}, hi{-HUGE_VAL, -HUGE_VAL};
+  void extend(const Vec2& q) {
+    lo = {std::min(lo.x, q.x), std::min(lo.y, q.y)};
+    hi = {std::max(hi.x, q.x), std::max(hi.y, q.y)};
+  }
+  /// Disjoint or touching only along the boundary: no area in common.
+  bool apart(const Box2& o) const {
+    return hi.x <= o.lo.x || o.hi.x <= lo.x || hi.y <= o.lo.y || o.hi.y <= lo.y;
+  }
+};
+
+/// A projected occluder (or a convex piece of one): convex, counter-clockwise,
+/// no repeated or collinear vertices, in the light's 2D frame.
+struct Piece {
+  std::vector<Ik::Point_2> hull;
+  Box2 box;
+};
+
+/// Sutherland–Hodgman against one half-space. A crossing point is computed
+/// from the kept end of its edge, so an edge shared by two pieces of one
+/// occluder is cut at the same point whichever way each piece runs along it.
+std::vector<Vec3> clip(const std::vector<Vec3>& poly, const HalfSpace& h) {
+  std::vector<Vec3> out;
+  out.reserve(poly.size() + 2);
+  for (std::size_t i = 0, k = poly.size(); i < k; ++i) {
+    const Vec3 &a = poly[i], &b = poly[(i + 1) % k];
+    const double fa = h(a), fb = h(b);
+    if (fa >= 0) out.push_back(a);
+    if ((fa >= 0) == (fb >= 0)) continue;
+    const bool a_in = fa >= 0;
+    const Vec3 &in = a_in ? a : b, &off = a_in ? b : a;
+    const double fi = a_in ? fa : fb, fo = a_in ? fb : fa;
+    out.push_back(in + (off - in) * (fi / (fi - fo)));
+  }
+  return out;
+}
+
+/// Everything fixed by (p, light): the clipping volume and the projection.
+class Projector {
+ public:
+  Projector(const ScenePolygon& light, const Vec3& p, double signed_height, double tol)
+      : p_(p), frame_(Frame::from_polygon(light.vertices)), tol_(tol) {
+    m_ = signed_height > 0 ? light.normal : -light.normal;
+    height_ = std::abs(signed_height);
+    p2_ = frame_.to_local(p);
+    for (const Vec3& v : light.vertices) {
+      light2_.push_back(frame_.to_local(v));
+      light_box_.extend(light2_.back());
+    }
+    // Strictly between the planes: at least tol in front of the light's
+    // plane (an occluder lying in it, like the ceiling around a flush light,
+    // hides nothing) and at least tol beyond p's parallel plane (points on it
+    // project to infinity; what the cut drops is within tol of that plane).
+    planes_[0] = {m_, height_ - tol};
+    planes_[1] = {-m_, -tol};
+    add_pyramid(light.centroid - p);
+  }
+
+  const std::vector<Vec2>& light2() const { return light2_; }
+  const Box2& light_box() const { return light_box_; }
+  const Frame& frame() const { return frame_; }
+
+  /// The projection of a convex polygon (p-relative vertices); false when
+  /// nothing of it with area is left between the planes over the light.
+  bool project(std::vector<Vec3> w, double area_tol, Piece& piece) const {
+    for (const HalfSpace& h : planes_) {
+      w = clip(w, h);
+      if (w.size() < 3) return false;
+    }
+    std::vector<Ik::Point_2> pts;
+    pts.reserve(w.size());
+    for (const Vec3& x : w) {
+      const double depth = -dot(m_, x);  // >= tol after the clip, up to rounding
+      if (!(depth > 0)) continue;
+      const double t = height_ / depth;
+      pts.emplace_back(p2_.x + t * dot(x, frame_.u), p2_.y + t * dot(x, frame_.v));
+    }
+    // The projection of a convex polygon is convex; the hull only removes
+    // the duplicates, collinear points and rounding dents, which makes it
+    // simple and counter-clockwise as the Boolean operations require.
+    piece.hull.clear();
+    CGAL::convex_hull_2(pts.begin(), pts.end(), std::back_inserter(piece.hull));
+    if (piece.hull.size() < 3) return false;
+    piece.box = {};
+    double area2 = 0;
+    for (std::size_t i = 0, k = piece.hull.size(); i < k; ++i) {
+      const auto &a = piece.hull[i], &b = piece.hull[(i + 1) % k];
+      piece.box.extend({a.x(), a.y()});
+      area2 += a.x() * b.y() - a.y() * b.x();
+    }
+    return 0.5 * area2 > area_tol && !piece.box.apart(light_box_);
+  }
+
+ private:
+  /// Four planes through p and the sides of the light's 2D bounding box,
+  /// grown by a margin so that no cut lands on a light edge the box shares:
+  /// projections then stay near the light and a piece that misses the box
+  /// clips away.
+  void add_pyramid(const Vec3& centroid_w) {
+    const Vec2 ext = light_box_.hi - light_box_.lo;
+    const double margin = 0.0625 * std::max(ext.x, ext.y) + tol_;
+    const Vec2 lo = light_box_.lo - Vec2{margin, margin}, hi = light_box_.hi + Vec2{margin, margin};
+    const std::array<Vec2, 4> c2{lo, Vec2{hi.x, lo.y}, hi, Vec2{lo.x, hi.y}};
+    std::array<Vec3, 4> c;
+    for (std::size_t i = 0; i < 4; ++i)
+      c[i] = (frame_.origin - p_) + frame_.u * (c2[i].x) + frame_.v * (c2[i].y);
+    for (std::size_t i = 0; i < 4; ++i) {
+      Vec3 a = cross(c[i], c[(i + 1) % 4]);
+      if (dot(a, centroid_w) < 0) a = -a;
+      planes_[2 + i] = {a, 0};
+    }
+  }
+
+  Vec3 p_, m_;
+  double height_ = 0;
+  Frame frame_;
+  double tol_;
+  Vec2 p2_;
+  std::vector<Vec2> light2_;
+  Box2 light_box_;
+  std::array<HalfSpace, 6> planes_;
+};
+
+bool is_convex(const ScenePolygon& poly, double tol) {
+  const auto& v = poly.vertices;
+  for (std::size_t i = 0, k = v.size(); i < k; ++i) {
+    const Vec3 e0 = v[i] - v[(i + k - 1) % k], e1 = v[(i + 1) % k] - v[i];
+    // A reflex turn counts only when the vertex is off its neighbours' line
+    // by more than tol; a slightly bent straight edge stays convex.
+    if (dot(cross(e0, e1), poly.normal) < -tol * (length(e0) + length(e1))) return false;
+  }
+  return true;
+}
+
+/// True when p lies in the occluder's plane (within the tolerance and the
+/// occluder's own non-planarity): it is edge-on from p, projects to a line
+/// and hides nothing. This covers contact, p on the occluder or at its edge.
+bool edge_on(const ScenePolygon& occ, const Vec3& p, double tol) {
+  double dev = 0;
+  for (const Vec3& v : occ.vertices) dev = std::max(dev, std::abs(dot(v - occ.centroid, occ.normal)));
+  return std::abs(dot(p - occ.centroid, occ.normal)) <= tol + dev;
+}
+
+/// The projections of every occluder that reaches over the light.
+std::vector<Piece> project_occluders(const Scene& scene, const Vec3& p, int light,
+                                     std::span<const int> occluders, const Projector& proj,
+                                     double tol, double area_tol) {
+  std::vector<Piece> pieces;
+  Piece piece;
+  for (const int o : occluders) {
+    if (o == light || o < 0 || std::size_t(o) >= scene.polygons.size()) continue;
+    const ScenePolygon& occ = scene.polygons[std::size_t(o)];
+    if (occ.vertices.size() < 3 || occ.area <= 0 || edge_on(occ, p, tol)) continue;
+    std::vector<Vec3> w;
+    w.reserve(occ.vertices.size());
+    for (const Vec3& v : occ.vertices) w.push_back(v - p);
+    if (is_convex(occ, tol)) {
+      if (proj.project(std::move(w), area_tol, piece)) pieces.push_back(piece);
+      continue;
+    }
+    // A non-convex occluder goes in as triangles: each projects convex, and
+    // the union puts them back together exactly along shared edges.
+    for (const auto& t : triangulate_polygon(occ.vertices))
+      if (proj.project({w[std::size_t(t[0])], w[std::size_t(t[1])], w[std::size_t(t[2])]}, area_tol, piece))
+        pieces.push_back(piece);
+  }
+  return pieces;
+}
+
+/// The light lies inside one convex piece: all its vertices do.
+bool covers(const Piece& piece, const std::vector<Vec2>& light2) {
+  const auto& h = piece.hull;
+  for (const Vec2& q : light2) {
+    const Ik::Point_2 x(q.x, q.y);
+    for (std::size_t i = 0, k = h.size(); i < k; ++i)
+      if (CGAL::orientation(h[i], h[(i + 1) % k], x) == CGAL::RIGHT_TURN) return false;
+  }
+  return true;
+}
+
+using ExactLoop = std::vector<Ek::Point_2>;
+
+/// The light's loop in exact points, without repeated vertices.
+ExactLoop exact_light(const std::vector<Vec2>& light2) {
+  ExactLoop loop;
+  for (const Vec2& q : light2) {
+    const Ek::Point_2 x(q.x, q.y);
+    if (loop.empty() || loop.back() != x) loop.push_back(x);
+  }
+  while (loop.size() > 1 && loop.front() == loop.back()) loop.pop_back();
+  return loop;
+}
+
+bool convex_ccw(const std::vector<Vec2>& light2) {
+  std::vector<Ik::Point_2> pts;
+  for (const Vec2& q : light2) pts.emplace_back(q.x, q.y);
+  if (pts.size() < 3) return false;
+  const Ik traits;
+  return CGAL::is_simple_2(pts.begin(), pts.end(), traits) && CGAL::is_convex_2(pts.begin(), pts.end(), traits) &&
+         CGAL::orientation_2(pts.begin(), pts.end(), traits) == CGAL::COUNTERCLOCKWISE;
+}
+
+/// Keeps the part of a convex loop left of the line a -> b (or on it), with
+/// exact constructions.
+ExactLoop clip_exact(const ExactLoop& loop, const Ek::Point_2& a, const Ek::Point_2& b) {
+  ExactLoop out;
+  for (std::size_t i = 0, k = loop.size(); i < k; ++i) {
+    const Ek::Point_2 &s = loop[i], &e = loop[(i + 1) % k];
+    const CGAL::Orientation os = CGAL::orientation(a, b, s), oe = CGAL::orientation(a, b, e);
+    if (os != CGAL::RIGHT_TURN) out.push_back(s);
+    if (os == CGAL::COLLINEAR || oe == CGAL::COLLINEAR || os == oe) continue;
+    const Ek::FT fs = CGAL::area(a, b, s), fe = CGAL::area(a, b, e);
+    const Ek::FT t = fs / (fs - fe);
+    out.emplace_back(s.x() + t * (e.x() - s.x()), s.y() + t * (e.y() - s.y()));
+  }
+  return out;
+}
+
+/// The part of a convex counter-clockwise light inside one convex piece.
+ExactLoop intersect_convex(const ExactLoop& light, const Piece& piece) {
+  ExactLoop loop = light;
+  const auto& h = piece.hull;
+  for (std::size_t i = 0, k = h.size(); i < k && loop.size() >= 3; ++i)
+    loop = clip_exact(loop, {h[i].x(), h[i].y()}, {h[(i + 1) % k].x(), h[(i + 1) % k].y()});
+  return loop;
+}
+
+/// What the factor of a region on the light's plane needs.
+struct Evaluator {
+  const Frame& frame;
+  Vec3 p, n, light_normal;
+  double unoccluded = 0;  // the factor of the whole light
+  double area_tol = 0;    // below this a region is rounding, not area
+  double light_area = 0;
+
+  /// Loop to world coordinates; returns its unsigned area in the plane.
+  template <class It>
+  double to_world(It begin, It end, std::vector<Vec3>& out) const {
+    std::vector<Vec2> q;
+    for (It v = begin; v != end; ++v) q.push_back({CGAL::to_double(v->x()), CGAL::to_double(v->y())});
+    out.clear();
+    for (const Vec2& x : q) out.push_back(frame.to_world(x));
+    return std::abs(signed_area(q));
+  }
+  double factor(const std::vector<Vec3>& loop) const {
+    return unoccluded > 0 ? point_front_form_factor(p, n, loop, light_normal) : 0.0;
+  }
+  /// A sliver no wider than the length tolerance along the light's boundary
+  /// is rounding, not shadow (or light): it does not change the class.
+  VisibleLight result(double visible_area, double visible_factor) const {
+    if (visible_area <= area_tol) return {0, 0};
+    if (light_area - visible_area <= area_tol) return {unoccluded, 2};
+    return {std::clamp(visible_factor, 0.0, unoccluded), 1};
+  }
+};
+
+ExactPolygon exact_polygon(const Piece& piece) {
+  ExactPolygon poly;
+  for (const auto& q : piece.hull) poly.push_back({q.x(), q.y()});
+  return poly;
+}
+
+ExactPolygonSet light_set(const std::vector<Vec2>& light2) {
+  const ExactLoop loop = exact_light(light2);
+  ExactPolygon poly(loop.begin(), loop.end());
+  if (poly.size() >= 3 && poly.is_simple()) {
+    if (poly.is_clockwise_oriented()) poly.reverse_orientation();
+    return ExactPolygonSet(poly);
+  }
+  // A light that is not simple in its own frame: the union of its triangles.
+  ExactPolygonSet set;
+  for (const auto& t : triangulate_polygon_2d(light2)) {
+    ExactPolygon tri;
+    for (const int i : t) tri.push_back({light2[std::size_t(i)].x, light2[std::size_t(i)].y});
+    if (tri.orientation() == CGAL::CLOCKWISE) tri.reverse_orientation();
+    if (tri.orientation() != CGAL::COLLINEAR) set.join(tri);
+  }
+  return set;
+}
+
+/// The light minus the union of the blockers, exactly (CGAL Boolean set
+/// operations), and the factor of what is left: outer loops minus holes.
+VisibleLight subtract(const std::vector<ExactPolygon>& blockers, const std::vector<Vec2>& light2,
+                      const Evaluator& ev) {
+  ExactPolygonSet visible = light_set(light2);
+  if (blockers.size() == 1) {
+    visible.difference(blockers[0]);
+  } else {
+    ExactPolygonSet hidden;
+    hidden.join(blockers.begin(), blockers.end());
+    visible.difference(hidden);
+  }
+  std::vector<ExactPolygonWithHoles> regions;
+  visible.polygons_with_holes(std::back_inserter(regions));
+  double area = 0, factor = 0;
+  std::vector<Vec3> loop;
+  for (const ExactPolygonWithHoles& r : regions) {
+    area += ev.to_world(r.outer_boundary().vertices_begin(), r.outer_boundary().vertices_end(), loop);
+    factor += ev.factor(loop);
+    for (auto h = r.holes_begin(); h != r.holes_end(); ++h) {
+      area -= ev.to_world(h->vertices_begin(), h->vertices_end(), loop);
+      factor -= ev.factor(loop);
+    }
+  }
+  return ev.result(area, factor);
+}
+
+/// A convex light: each piece is first cut to the light exactly (convex
+/// clipping, no arrangement). Pieces that miss drop out; a single one left
+/// gives the visible factor as the light's minus the cut's. Two or more go to
+/// the Boolean union as they are: their edges, unlike the cuts', do not run
+/// along the light's, which keeps the arrangement free of the overlapping
+/// edges that defeat CGAL's floating-point filters.
+VisibleLight subtract_from_convex(const std::vector<Piece>& pieces, const std::vector<Vec2>& light2,
+                                  const Evaluator& ev) {
+  const ExactLoop light = exact_light(light2);
+  std::vector<const Piece*> hit;
+  ExactLoop first_cut;
+  double first_area = 0;
+  std::vector<Vec3> loop;
+  for (const Piece& piece : pieces) {
+    ExactLoop cut = intersect_convex(light, piece);
+    if (cut.size() < 3) continue;
+    const double area = ev.to_world(cut.begin(), cut.end(), loop);
+    if (area <= ev.area_tol) continue;
+    if (hit.empty()) {
+      first_cut = std::move(cut);
+      first_area = area;
+    }
+    hit.push_back(&piece);
+  }
+  if (hit.empty()) return {ev.unoccluded, 2};
+  if (hit.size() == 1) {
+    ev.to_world(first_cut.begin(), first_cut.end(), loop);
+    return ev.result(ev.light_area - first_area, ev.unoccluded - ev.factor(loop));
+  }
+  std::vector<ExactPolygon> blockers;
+  for (const Piece* piece : hit) blockers.push_back(exact_polygon(*piece));
+  return subtract(blockers, light2, ev);
+}
+
+double perimeter(const std::vector<Vec2>& poly) {
+  double s = 0;
+  for (std::size_t i = 0, k = poly.size(); i < k; ++i) s += length(poly[(i + 1) % k] - poly[i]);
+  return s;
+}
+
+}  // namespace
+
+/// Backprojection of the occluders from p onto the light (Drettakis & Fiume
+/// 1994; Stewart & Ghali 1994). The class describes the whole light polygon
+/// as seen from p, whatever p's normal: it changes only across the critical
+/// surfaces of light and occluders. The factor counts only the visible part in
+/// front of (p, n) and is the plain exact factor when nothing projects onto
+/// the light.
+VisibleLight visible_light_factor(const Scene& scene, const Vec3& p, const Vec3& n, int light,
+                                  std::span<const int> occluders) {
+  const ScenePolygon& L = scene.polygons[std::size_t(light)];
+  const double unoccluded = point_front_form_factor(p, n, L.vertices, L.normal);
+  const VisibleLight open{unoccluded, 2};
+  if (L.vertices.size() < 3 || !(L.area > 0) || !is_finite(p) || !is_finite(n)) return open;
+  const double tol = SceneTolerances::of(scene).length;
+  // p on the light's plane: no room between for anything to hide the light.
+  const double signed_height = dot(L.normal, p - L.centroid);
+  if (std::abs(signed_height) <= 2 * tol) return open;
+
+  const Projector proj(L, p, signed_height, tol);
+  const std::vector<Vec2>& light2 = proj.light2();
+  // Area tolerance: a band of width tol along the light's whole boundary.
+  const double area_tol = tol * perimeter(light2);
+  const std::vector<Piece> pieces = project_occluders(scene, p, light, occluders, proj, tol, area_tol);
+  if (pieces.empty()) return open;
+  for (const Piece& piece : pieces)
+    if (covers(piece, light2)) return {0, 0};
+
+  const Evaluator ev{proj.frame(), p, n, L.normal, unoccluded, area_tol, std::abs(signed_area(light2))};
+  if (convex_ccw(light2)) return subtract_from_convex(pieces, light2, ev);
+  std::vector<ExactPolygon> blockers;
+  for (const Piece& piece : pieces) blockers.push_back(exact_polygon(piece));
+  return subtract(blockers, light2, ev);
+}
+
+}  // namespace penumbra

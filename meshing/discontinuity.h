@@ -1,0 +1,78 @@
+// Public interface of discontinuity meshing (Heckbert 1992; Lischinski,
+// Tampieri & Greenberg 1992; Drettakis & Fiume 1994). Plain data only.
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "geometry/vec.h"
+
+namespace penumbra {
+
+struct Scene;
+class Visibility;
+
+/// Order of the discontinuity a traced segment carries (DESIGN.md §7).
+enum class DiscontinuityKind : std::uint8_t {
+  d0 = 0,  // value jumps: contact of an occluder with the receiver
+  d1 = 1,  // first derivative jumps: light edge parallel to occluder edge
+  d2 = 2,  // second derivative jumps: generic vertex-edge event
+};
+
+/// What generated a critical surface.
+enum class EventType : std::uint8_t {
+  ve,       // light vertex x occluder edge
+  ev,       // occluder vertex x light edge
+  contact,  // occluder edge lying in the receiver's plane
+};
+
+/// One shadow boundary segment on a receiver polygon, in world coordinates
+/// (both ends on the receiver's plane, inside or on its boundary).
+struct TracedSegment {
+  Vec3 a, b;
+  DiscontinuityKind kind = DiscontinuityKind::d2;
+  EventType type = EventType::ve;
+  int light = -1;     // light polygon
+  int receiver = -1;  // receiver polygon
+  int occluder = -1;  // the occluder polygon whose edge or vertex made it
+};
+
+/// A mesh edge on a shadow boundary, with the order of its discontinuity
+/// (0, 1, 2). D0 edges split the mesh: vertices on them get one copy per side.
+struct KindedSegment {
+  Vec3 a, b;
+  std::uint8_t kind = 2;
+};
+
+struct EventOptions {
+  /// Trim each segment by visibility from the light feature through the
+  /// occluder feature (drops the parts that other geometry hides).
+  bool trim = true;
+  /// Bisection steps when locating where a trimmed segment starts or ends.
+  int trim_bisections = 24;
+  /// Samples along a segment when looking for hidden parts.
+  int trim_samples = 16;
+};
+
+/// All extremal VE and EV critical surfaces between `light` and the
+/// `occluders`, plus contact edges, intersected with the plane of `receiver`,
+/// clipped to the receiver polygon and (optionally) trimmed by visibility.
+/// EEE events are not enumerated (counted as skipped by the caller).
+std::vector<TracedSegment> trace_events(const Scene& scene, int light, int receiver,
+                                        std::span<const int> occluders, const Visibility& vis,
+                                        const EventOptions& options = {});
+
+/// The visible part of a light from a point, by backprojection: the light
+/// polygon minus the central projections from p of the occluders onto the
+/// light's plane (exact polygon difference, CGAL EPECK).
+struct VisibleLight {
+  /// Exact form factor from (p, n) to the visible region (front side only).
+  double factor = 0;
+  /// 0: the light is fully hidden, 1: partly visible, 2: fully visible.
+  int visibility_class = 2;
+};
+VisibleLight visible_light_factor(const Scene& scene, const Vec3& p, const Vec3& n, int light,
+                                  std::span<const int> occluders);
+
+}  // namespace penumbra

@@ -1,0 +1,501 @@
+// visible_light_factor (backprojection, meshing/backprojection.cpp) against
+// independent truth: closed-form factors of the visible part computed by hand,
+// and Monte Carlo over the light with a brute-force segment-polygon test.
+#include <gtest/gtest.h>
+
+#include <ctime>
+#include <cmath>
+#include <cstdio>
+#include <random>
+#include <vector>
+
+#include "geometry/polygon.h"
+#include "meshing/discontinuity.h"
+#include "radiosity/form_factor.h"
+#include "scene/scene.h"
+#include "test_util.h"
+
+namespace penumbra {
+namespace {
+
+using Loop = std::vector<Vec3>;
+
+/// A floor (polygon 0, z = 0, facing up), one light (polygon 1, facing down)
+/// and the occluders (2, 3, ...), all mapped by x -> x * scale + offset.
+struct LitScene {
+  Scene scene;
+  int light = 1;
+  std::vector<int> occluders;
+  double scale = 1;
+  Vec3 offset;
+  Vec3 map(const Vec3& x) const { return x * scale + offset; }
+  const ScenePolygon& light_polygon() const { return scene.polygons[std::size_t(light)]; }
+};
+
+/// Square light of side `side` centred at (cx, cy, z), normal -z.
+Loop square_light(double cx, double cy, double z, double side) {
+  const double h = side / 2;
+  return {{cx - h, cy - h, z}, {cx - h, cy + h, z}, {cx + h, cy + h, z}, {cx + h, cy - h, z}};
+}
+
+/// Axis-aligned rectangle [x0, x1] x [y0, y1] at height z.
+Loop rect(double x0, double x1, double y0, double y1, double z) {
+  return {{x0, y0, z}, {x1, y0, z}, {x1, y1, z}, {x0, y1, z}};
+}
+
+LitScene make_setup(const Loop& light, const std::vector<Loop>& occluders, double scale = 1, Vec3 offset = {}) {
+  LitScene s;
+  s.scale = scale;
+  s.offset = offset;
+  test::SceneBuilder b;
+  const int white = b.material("white", {0.5f, 0.5f, 0.5f});
+  const int lamp = b.material("lamp", {0, 0, 0}, {1, 1, 1});
+  auto mapped = [&](const Loop& l) {
+    Loop m;
+    for (const Vec3& v : l) m.push_back(s.map(v));
+    return m;
+  };
+  b.polygon(mapped(rect(-2, 2, -2, 2, 0)), white);
+  b.polygon(mapped(light), lamp);
+  for (std::size_t i = 0; i < occluders.size(); ++i) {
+    b.polygon(mapped(occluders[i]), white);
+    s.occluders.push_back(int(i) + 2);
+  }
+  s.scene = b.build();
+  return s;
+}
+
+VisibleLight visible(const LitScene& s, const Vec3& p, const Vec3& n) {
+  return visible_light_factor(s.scene, s.map(p), n, s.light, s.occluders);
+}
+
+double plain(const LitScene& s, const Vec3& p, const Vec3& n) {
+  const ScenePolygon& L = s.light_polygon();
+  return point_front_form_factor(s.map(p), n, L.vertices, L.normal);
+}
+
+/// The closed-form factor of a region of the light given by hand.
+double region_factor(const LitScene& s, const Vec3& p, const Vec3& n, const Loop& region) {
+  return point_front_form_factor(p, n, region, s.light_polygon().normal);
+}
+
+// --- brute force ----------------------------------------------------------------
+
+/// Does the open segment (p, y) cross the planar polygon? Exact in the sense
+/// of a direct plane intersection and an even-odd test, no acceleration.
+bool segment_hits(const Vec3& p, const Vec3& y, const ScenePolygon& poly) {
+  const Vec3 d = y - p, m = poly.normal;
+  const double den = dot(m, d);
+  if (den == 0) return false;
+  const double t = dot(m, poly.vertices[0] - p) / den;
+  if (!(t > 1e-12 && t < 1 - 1e-12)) return false;
+  const Vec3 x = p + d * t;
+  int axis = 0;
+  if (std::abs(m.y) > std::abs(m[axis])) axis = 1;
+  if (std::abs(m.z) > std::abs(m[axis])) axis = 2;
+  const int i0 = (axis + 1) % 3, i1 = (axis + 2) % 3;
+  bool inside = false;
+  const auto& v = poly.vertices;
+  for (std::size_t a = 0, k = v.size(), b = k - 1; a < k; b = a++) {
+    const double ya = v[a][i1], yb = v[b][i1];
+    if ((ya > x[i1]) == (yb > x[i1])) continue;
+    const double xc = v[a][i0] + (x[i1] - ya) / (yb - ya) * (v[b][i0] - v[a][i0]);
+    if (x[i0] < xc) inside = !inside;
+  }
+  return inside;
+}
+
+struct Estimate {
+  double mean = 0, sigma = 0;
+  long hidden = 0, seen = 0;  // light samples hidden / seen from p (any kernel)
+};
+
+/// F = 1/pi \int_light cos cos / r^2 V dA, uniform samples over a
+/// parallelogram light (vertices 0, 1, 3 span it).
+Estimate monte_carlo(const LitScene& s, const Vec3& p, const Vec3& n, int samples, std::uint64_t seed) {
+  const ScenePolygon& L = s.light_polygon();
+  const Vec3 o = L.vertices[0], e1 = L.vertices[1] - o, e2 = L.vertices[3] - o;
+  const double area = length(cross(e1, e2));
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u01(0, 1);
+  Estimate est;
+  double sum = 0, sum2 = 0;
+  for (int i = 0; i < samples; ++i) {
+    const Vec3 y = o + e1 * u01(rng) + e2 * u01(rng);
+    bool blocked = false;
+    for (int occ : s.occluders)
+      if (segment_hits(p, y, s.scene.polygons[std::size_t(occ)])) { blocked = true; break; }
+    blocked ? ++est.hidden : ++est.seen;
+    if (blocked) continue;
+    const Vec3 r = y - p;
+    const double r2 = length2(r);
+    const double cp = std::max(0.0, dot(n, r)), cl = std::max(0.0, -dot(L.normal, r));
+    const double f = area * cp * cl / (kPi * r2 * r2);
+    sum += f;
+    sum2 += f * f;
+  }
+  est.mean = sum / samples;
+  const double var = std::max(0.0, sum2 / samples - est.mean * est.mean);
+  est.sigma = std::sqrt(var / samples);
+  return est;
+}
+
+void expect_matches_monte_carlo(const LitScene& s, const Vec3& p, const Vec3& n, std::uint64_t seed) {
+  const VisibleLight v = visible(s, p, n);
+  const Estimate mc = monte_carlo(s, p, n, 1000000, seed);
+  EXPECT_NEAR(v.factor, mc.mean, 4 * mc.sigma + 1e-12) << "p = " << p << ", n = " << n;
+  if (mc.seen > 0) {
+    EXPECT_NE(v.visibility_class, 0) << "p = " << p;
+  }
+  if (mc.hidden > 0) {
+    EXPECT_NE(v.visibility_class, 2) << "p = " << p;
+  }
+}
+
+const Vec3 kUp{0, 0, 1};
+
+// --- (a) no occluder ------------------------------------------------------------
+
+TEST(Backprojection, NoOccluderIsThePlainFactor) {
+  const LitScene s = make_setup(square_light(0, 0, 1, 1), {});
+  for (const Vec3 p : {Vec3{0, 0, 0}, Vec3{0.7, -0.3, 0}, Vec3{1.9, 1.9, 0}}) {
+    const VisibleLight v = visible(s, p, kUp);
+    EXPECT_EQ(v.factor, plain(s, p, kUp));
+    EXPECT_EQ(v.visibility_class, 2);
+  }
+  // Occluders that do not reach over the light change nothing either.
+  const LitScene t = make_setup(square_light(0, 0, 1, 1), {rect(1.5, 1.9, -0.2, 0.2, 0.5), rect(-1, 1, -1, 1, 1.5)});
+  const VisibleLight v = visible(t, {0.1, 0.1, 0}, kUp);
+  EXPECT_EQ(v.factor, plain(t, {0.1, 0.1, 0}, kUp));
+  EXPECT_EQ(v.visibility_class, 2);
+}
+
+// --- (b) full cover ---------------------------------------------------------------
+
+TEST(Backprojection, CoveringOccluderHidesTheLight) {
+  const LitScene s = make_setup(square_light(0, 0, 1, 1), {rect(-2, 2, -2, 2, 0.5)});
+  const VisibleLight v = visible(s, {0.1, 0.2, 0}, kUp);
+  EXPECT_EQ(v.factor, 0);
+  EXPECT_EQ(v.visibility_class, 0);
+}
+
+TEST(Backprojection, UnionOfOccludersCoversTheLight) {
+  // Neither alone covers the light; together (overlapping, at two heights) they do.
+  const LitScene s = make_setup(square_light(0, 0, 1, 1), {rect(-2, 0.05, -2, 2, 0.5), rect(-0.05, 2, -2, 2, 0.4)});
+  const VisibleLight v = visible(s, {0.0, 0.1, 0}, kUp);
+  EXPECT_EQ(v.factor, 0);
+  EXPECT_EQ(v.visibility_class, 0);
+  // Two occluders at one height sharing an edge exactly: no crack between them.
+  const LitScene t = make_setup(square_light(0, 0, 1, 1), {rect(-2, 0.013, -2, 2, 0.5), rect(0.013, 2, -2, 2, 0.5)});
+  const VisibleLight w = visible(t, {0.31, -0.17, 0}, kUp);
+  EXPECT_EQ(w.factor, 0);
+  EXPECT_EQ(w.visibility_class, 0);
+}
+
+// --- (c) half cover, closed form ----------------------------------------------------
+
+TEST(Backprojection, HalfCoverMatchesTheHalfLight) {
+  // The occluder's edge x = 0, p and the light's middle line x = 0 are coplanar:
+  // exactly the half x > 0 of the light is seen.
+  const LitScene s = make_setup(square_light(0, 0, 1, 1), {rect(-2, 0, -2, 2, 0.5)});
+  const Loop half = rect(0, 0.5, -0.5, 0.5, 1);
+  for (const Vec3 p : {Vec3{0, -0.2, 0}, Vec3{0, 0, 0}, Vec3{0, 0.8, 0.3}})
+    for (const Vec3 n : {kUp, normalize(Vec3{0.3, -0.2, 1}), normalize(Vec3{-1, 0, 0.4})}) {
+      const VisibleLight v = visible(s, p, n);
+      const double truth = region_factor(s, p, n, half);
+      EXPECT_NEAR(v.factor, truth, 1e-12 * truth) << "p = " << p << ", n = " << n;
+      EXPECT_EQ(v.visibility_class, 1);
+    }
+}
+
+TEST(Backprojection, NonConvexLight) {
+  // An L-shaped light: [-0.5, 0.5] x [-0.5, 0] plus [-0.5, 0] x [0, 0.5], facing down.
+  const Loop ell{{-0.5, -0.5, 1}, {-0.5, 0.5, 1}, {0, 0.5, 1}, {0, 0, 1}, {0.5, 0, 1}, {0.5, -0.5, 1}};
+  const LitScene s = make_setup(ell, {rect(-2, 0, -2, 2, 0.5)});
+  const Vec3 p{0, -0.1, 0};
+  const VisibleLight v = visible(s, p, kUp);
+  const double truth = region_factor(s, p, kUp, rect(0, 0.5, -0.5, 0, 1));
+  EXPECT_NEAR(v.factor, truth, 1e-12 * truth);
+  EXPECT_EQ(v.visibility_class, 1);
+  // Two occluders: x < 0 at one height, y < -0.25 at another; what is left
+  // is [0, 0.5] x [-0.25, 0].
+  const LitScene t = make_setup(ell, {rect(-2, 0, -2, 2, 0.5), rect(-2, 2, -2, p.y + (-0.25 - p.y) * 0.7, 0.7)});
+  const VisibleLight w = visible(t, p, kUp);
+  const double truth2 = region_factor(t, p, kUp, rect(0, 0.5, -0.25, 0, 1));
+  EXPECT_NEAR(w.factor, truth2, 1e-12 * truth2);
+  EXPECT_EQ(w.visibility_class, 1);
+}
+
+// --- (d) random configurations vs Monte Carlo -----------------------------------------
+
+/// A planar simple quad (convex or not) around a random c, tilted up to 60 degrees.
+Loop random_quad(std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> u(0, 1);
+  const Vec3 c{-0.6 + 1.2 * u(rng), -0.6 + 1.2 * u(rng), 0.2 + 0.6 * u(rng)};
+  const double tilt = u(rng) * kPi / 3, azimuth = u(rng) * 2 * kPi;
+  const Vec3 m{std::sin(tilt) * std::cos(azimuth), std::sin(tilt) * std::sin(azimuth), std::cos(tilt)};
+  const Frame f = Frame::from_normal(c, m);
+  const double r = 0.1 + 0.2 * u(rng);
+  // Angular gaps below pi keep it star-shaped around c, hence simple.
+  const double start = u(rng) * 2 * kPi;
+  Loop q;
+  for (int i = 0; i < 4; ++i) {
+    const double a = start + i * kPi / 2 + (u(rng) - 0.5) * kPi / 3;
+    const double ri = r * (0.4 + 0.6 * u(rng));
+    q.push_back(f.to_world({ri * std::cos(a), ri * std::sin(a)}));
+  }
+  return q;
+}
+
+TEST(Backprojection, RandomConfigurationsMatchMonteCarlo) {
+  std::mt19937_64 rng(20260101);
+  std::uniform_real_distribution<double> u(0, 1);
+  for (int config = 0; config < 12; ++config) {
+    std::vector<Loop> occ;
+    const int k = 1 + config % 3;
+    for (int i = 0; i < k; ++i) occ.push_back(random_quad(rng));
+    const double cx = 0.4 * u(rng) - 0.2, cy = 0.4 * u(rng) - 0.2, side = 0.6 + 0.6 * u(rng);
+    const LitScene s = make_setup(square_light(cx, cy, 1, side), occ);
+    for (int j = 0; j < 3; ++j) {
+      const Vec3 p{-1 + 2 * u(rng), -1 + 2 * u(rng), 0};
+      const double tilt = u(rng) * kPi / 4, az = u(rng) * 2 * kPi;
+      const Vec3 n{std::sin(tilt) * std::cos(az), std::sin(tilt) * std::sin(az), std::cos(tilt)};
+      SCOPED_TRACE("config " + std::to_string(config) + " point " + std::to_string(j));
+      expect_matches_monte_carlo(s, p, n, std::uint64_t(1000 * config + j));
+    }
+  }
+}
+
+// --- (e) overlapping projections ----------------------------------------------------
+
+TEST(Backprojection, OverlappingOccludersAreNotSubtractedTwice) {
+  // Rectangles A', B' on the light's plane (z = 1), overlapping; the occluders
+  // are their preimages from p at heights 0.3 and 0.6.
+  const Vec3 p{0.05, 0.02, 0};
+  const double a[4] = {-0.3, 0.1, -0.3, 0.2}, b[4] = {-0.1, 0.35, -0.1, 0.4};
+  auto preimage = [&](const double* r, double h) {
+    return rect(p.x + (r[0] - p.x) * h, p.x + (r[1] - p.x) * h, p.y + (r[2] - p.y) * h,
+                p.y + (r[3] - p.y) * h, h);
+  };
+  const LitScene s = make_setup(square_light(0, 0, 1, 1), {preimage(a, 0.3), preimage(b, 0.6)});
+  for (const Vec3 n : {kUp, normalize(Vec3{0.5, 0.5, 1})}) {
+    const double fl = plain(s, p, n);
+    const double fa = region_factor(s, p, n, rect(a[0], a[1], a[2], a[3], 1));
+    const double fb = region_factor(s, p, n, rect(b[0], b[1], b[2], b[3], 1));
+    const double fab = region_factor(s, p, n, rect(b[0], a[1], b[2], a[3], 1));  // A' n B'
+    const double truth = fl - fa - fb + fab;
+    const VisibleLight v = visible(s, p, n);
+    EXPECT_NEAR(v.factor, truth, 1e-12 * truth);
+    EXPECT_GT(fab, 1e-3);  // the overlap matters: subtracting it twice would show
+    EXPECT_EQ(v.visibility_class, 1);
+  }
+  expect_matches_monte_carlo(s, p, kUp, 77);
+}
+
+// --- (f) occluders crossing the planes ----------------------------------------------
+
+TEST(Backprojection, OnlyThePartBetweenThePlanesCounts) {
+  const Vec3 p{0.1, 0, 0.2};
+  // Rises through p's parallel plane z = 0.2; pierces the light plane z = 1.
+  const Loop below{{-0.4, -0.3, 0.05}, {0.0, -0.3, 0.05}, {0.0, 0.3, 0.45}, {-0.4, 0.3, 0.45}};
+  const Loop above{{0.2, -0.3, 0.8}, {0.45, -0.3, 0.8}, {0.45, 0.3, 1.2}, {0.2, 0.3, 1.2}};
+  const LitScene s = make_setup(square_light(0, 0, 1, 1), {below, above});
+  // The same occluders cut to the slab by hand.
+  Loop below_cut = clip_polygon(below, Plane::through(p, kUp));
+  Loop above_cut = clip_polygon(above, Plane::through({0, 0, 1}, -kUp));
+  const LitScene cut = make_setup(square_light(0, 0, 1, 1), {below_cut, above_cut});
+  for (const Vec3 n : {kUp, normalize(Vec3{-0.4, 0.1, 1})}) {
+    const VisibleLight v = visible(s, p, n), w = visible(cut, p, n);
+    EXPECT_EQ(v.visibility_class, 1);
+    EXPECT_NEAR(v.factor, w.factor, 1e-9 * w.factor);
+    expect_matches_monte_carlo(s, p, n, 5);
+  }
+}
+
+// --- (g) contact and edge-on ----------------------------------------------------------
+
+TEST(Backprojection, OccluderContainingPDoesNotBlock) {
+  // A sheet lying on the floor: p inside it, on its edge, at its corner.
+  const LitScene s = make_setup(square_light(0, 0, 1, 1), {rect(-0.3, 0.3, -0.3, 0.3, 0)});
+  for (const Vec3 p : {Vec3{0, 0, 0}, Vec3{0.3, 0.1, 0}, Vec3{0.3, 0.3, 0}, Vec3{0.1, 0.3, 0}}) {
+    const VisibleLight v = visible(s, p, kUp);
+    EXPECT_EQ(v.factor, plain(s, p, kUp)) << p;
+    EXPECT_EQ(v.visibility_class, 2) << p;
+  }
+  // A plate tilted by 30 degrees whose edge passes through p (p on a wall x = 0).
+  const double c = std::cos(kPi / 6) * 0.3, h = std::sin(kPi / 6) * 0.3;
+  const LitScene t = make_setup(square_light(0, 0, 1, 1),
+                             {Loop{{0, -0.3, 0.5}, {c, -0.3, 0.5 + h}, {c, 0.3, 0.5 + h}, {0, 0.3, 0.5}}});
+  const Vec3 p{0, 0.1, 0.5}, n{1, 0, 0};
+  const VisibleLight v = visible(t, p, n);
+  EXPECT_EQ(v.factor, plain(t, p, n));
+  EXPECT_EQ(v.visibility_class, 2);
+  expect_matches_monte_carlo(t, p, n, 9);
+}
+
+std::vector<Loop> box_faces(const Vec3& lo, const Vec3& hi) {
+  test::SceneBuilder b;
+  const int m = b.material("m", {0.5f, 0.5f, 0.5f});
+  b.box(lo, hi, m);
+  const Scene box = b.build();
+  std::vector<Loop> faces;
+  for (const auto& f : box.polygons) faces.push_back(f.vertices);
+  return faces;
+}
+
+TEST(Backprojection, BoxStandingOnTheFloor) {
+  const LitScene s = make_setup(square_light(0, 0, 1, 1), box_faces({-0.2, -0.2, 0}, {0.2, 0.2, 0.3}));
+  // Under the box, on its bottom face: the bottom does not count, the rest hides all.
+  const VisibleLight under = visible(s, {0.05, -0.1, 0}, kUp);
+  EXPECT_EQ(under.factor, 0);
+  EXPECT_EQ(under.visibility_class, 0);
+  // At the foot of the wall x = 0.2: everything of the box projects to x <= 0.2,
+  // so the strip x in [0.2, 0.5] of the light is what p sees.
+  for (const Vec3 p : {Vec3{0.2, 0, 0}, Vec3{0.2, -0.13, 0}}) {
+    const VisibleLight v = visible(s, p, kUp);
+    const double truth = region_factor(s, p, kUp, rect(0.2, 0.5, -0.5, 0.5, 1));
+    EXPECT_NEAR(v.factor, truth, 1e-12 * truth) << p;
+    EXPECT_EQ(v.visibility_class, 1) << p;
+  }
+  // At the corner (0.2, 0.2): the box hides the quadrant x, y < 0.2 of the light.
+  const Vec3 corner{0.2, 0.2, 0};
+  const VisibleLight v = visible(s, corner, kUp);
+  const double truth = plain(s, corner, kUp) - region_factor(s, corner, kUp, rect(-0.5, 0.2, -0.5, 0.2, 1));
+  EXPECT_NEAR(v.factor, truth, 1e-12 * truth);
+  EXPECT_EQ(v.visibility_class, 1);
+  expect_matches_monte_carlo(s, corner, kUp, 4);
+  expect_matches_monte_carlo(s, {0.2, -0.13, 0}, kUp, 3);
+}
+
+TEST(Backprojection, DegenerateOccludersAreSkipped) {
+  const LitScene s = make_setup(
+      square_light(0, 0, 1, 1),
+      {Loop{{-0.1, 0, 0.5}, {0, 0, 0.5}, {0.1, 0, 0.5}},                      // collinear: no area
+       Loop{{0.1, -0.2, 0.2}, {0.1, 0.2, 0.2}, {0.1, 0.2, 0.8}, {0.1, -0.2, 0.8}},  // edge-on from p
+       Loop{{0, 0, 0.5}, {0, 0, 0.5}, {0, 0, 0.5}}});                          // a point
+  const Vec3 p{0.1, 0, 0};
+  const VisibleLight v = visible(s, p, kUp);
+  EXPECT_EQ(v.factor, plain(s, p, kUp));
+  EXPECT_EQ(v.visibility_class, 2);
+  // p on the light's plane: nothing fits between; p behind the light: no factor.
+  const LitScene h = make_setup(square_light(0, 0, 1, 1), {rect(-2, 0, -2, 2, 0.5), rect(-2, 0, -2, 2, 1.5)});
+  const VisibleLight on = visible(h, {0.7, 0, 1}, {-1, 0, 0});
+  EXPECT_EQ(on.factor, plain(h, {0.7, 0, 1}, {-1, 0, 0}));
+  EXPECT_EQ(on.visibility_class, 2);
+  const VisibleLight behind = visible(h, {0, 0.1, 2}, -kUp);
+  EXPECT_EQ(behind.factor, 0);
+  EXPECT_EQ(behind.visibility_class, 1);
+  // Repeated vertices: a triangle given as a quad hides what the triangle does.
+  const Loop tri{{-0.2, -0.2, 0.5}, {0.2, -0.2, 0.5}, {0.0, 0.2, 0.5}};
+  const LitScene t = make_setup(square_light(0, 0, 1, 1), {Loop{tri[0], tri[1], tri[1], tri[2]}});
+  const LitScene u = make_setup(square_light(0, 0, 1, 1), {tri});
+  EXPECT_NEAR(visible(t, p, kUp).factor, visible(u, p, kUp).factor, 1e-15);
+}
+
+TEST(Backprojection, NonConvexOccluderEqualsItsPieces) {
+  // An L-shaped occluder and the two rectangles that make it up.
+  const Loop ell{{-0.3, -0.3, 0.5}, {0.2, -0.3, 0.5}, {0.2, -0.1, 0.5}, {-0.1, -0.1, 0.5}, {-0.1, 0.25, 0.5},
+                 {-0.3, 0.25, 0.5}};
+  const LitScene s = make_setup(square_light(0, 0, 1, 1), {ell});
+  const LitScene t = make_setup(square_light(0, 0, 1, 1), {rect(-0.3, 0.2, -0.3, -0.1, 0.5), rect(-0.3, -0.1, -0.1, 0.25, 0.5)});
+  for (const Vec3 p : {Vec3{0, 0, 0}, Vec3{0.4, -0.3, 0}, Vec3{-0.5, 0.6, 0}}) {
+    const VisibleLight v = visible(s, p, kUp), w = visible(t, p, kUp);
+    EXPECT_NEAR(v.factor, w.factor, 1e-12 * w.factor) << p;
+    EXPECT_EQ(v.visibility_class, w.visibility_class) << p;
+  }
+  expect_matches_monte_carlo(s, {0.4, -0.3, 0}, kUp, 11);
+}
+
+TEST(Backprojection, ExactlyAlignedOccludersOnAGrid) {
+  // Every projected edge falls on the 1/8 grid of the light [-0.5, 0.5]^2:
+  // edges that coincide with each other and with the light's, corners that
+  // touch. Each grid cell is then wholly hidden or wholly seen, and the truth
+  // is the sum of the factors of the seen cells.
+  std::mt19937_64 rng(8);
+  std::uniform_int_distribution<int> coord(-8, 8), count(1, 4), level(0, 1), cell(-8, 8);
+  for (int trial = 0; trial < 150; ++trial) {
+    const Vec3 p{cell(rng) / 8.0, cell(rng) / 8.0, 0};
+    struct Box { double x0, x1, y0, y1; };  // on the light's plane
+    std::vector<Box> shadows;
+    std::vector<Loop> occ;
+    for (int k = count(rng); k > 0; --k) {
+      int a = coord(rng), b = coord(rng), c = coord(rng), d = coord(rng);
+      if (a == b) ++b;
+      if (c == d) ++d;
+      const Box box{std::min(a, b) / 8.0, std::max(a, b) / 8.0, std::min(c, d) / 8.0, std::max(c, d) / 8.0};
+      shadows.push_back(box);
+      const double h = level(rng) ? 0.5 : 0.25;  // preimage from p at height h
+      occ.push_back(rect(p.x + (box.x0 - p.x) * h, p.x + (box.x1 - p.x) * h, p.y + (box.y0 - p.y) * h,
+                         p.y + (box.y1 - p.y) * h, h));
+    }
+    const LitScene s = make_setup(square_light(0, 0, 1, 1), occ);
+    double truth = 0;
+    int seen = 0;
+    for (int i = 0; i < 8; ++i)
+      for (int j = 0; j < 8; ++j) {
+        const double x0 = -0.5 + i / 8.0, y0 = -0.5 + j / 8.0;
+        bool hidden = false;
+        for (const Box& b : shadows)
+          hidden = hidden || (b.x0 <= x0 && x0 + 0.125 <= b.x1 && b.y0 <= y0 && y0 + 0.125 <= b.y1);
+        if (hidden) continue;
+        ++seen;
+        truth += region_factor(s, p, kUp, rect(x0, x0 + 0.125, y0, y0 + 0.125, 1));
+      }
+    const VisibleLight v = visible(s, p, kUp);
+    SCOPED_TRACE("trial " + std::to_string(trial));
+    EXPECT_NEAR(v.factor, truth, 1e-12 + 1e-11 * truth) << "p = " << p;
+    EXPECT_EQ(v.visibility_class, seen == 0 ? 0 : seen == 64 ? 2 : 1) << "p = " << p;
+  }
+}
+
+// --- (h) scale invariance --------------------------------------------------------------
+
+TEST(Backprojection, ScaleAndTranslationInvariant) {
+  const std::vector<Loop> occ{rect(-0.1, 0.05, -0.12, 0.03, 0.3), rect(-0.05, 0.2, -0.05, 0.2, 0.6),
+                              Loop{{0.1, -0.3, 0.4}, {0.3, -0.3, 0.5}, {0.3, -0.1, 0.55}, {0.1, -0.1, 0.45}}};
+  const Vec3 p{0.05, 0.02, 0}, n = normalize(Vec3{0.2, -0.1, 1});
+  const LitScene base = make_setup(square_light(0, 0, 1, 1), occ);
+  const VisibleLight ref = visible(base, p, n);
+  ASSERT_EQ(ref.visibility_class, 1);
+  const struct { double scale; Vec3 offset; } cases[] = {
+      {1e-4, {}}, {1e4, {}}, {1, {1e5, -1e5, 1e5}}, {1e4, {1e5, 3e5, -2e5}}};
+  for (const auto& c : cases) {
+    const LitScene s = make_setup(square_light(0, 0, 1, 1), occ, c.scale, c.offset);
+    const VisibleLight v = visible(s, p, n);
+    EXPECT_NEAR(v.factor, ref.factor, 1e-9 * ref.factor) << "scale " << c.scale << " offset " << c.offset;
+    EXPECT_EQ(v.visibility_class, ref.visibility_class);
+  }
+}
+
+// --- timing (printed, never asserted) -----------------------------------------------------
+
+TEST(Backprojection, TimePerCall) {
+  // CPU time (std::clock), which a loaded machine inflates less than wall time.
+  const LitScene s = make_setup(square_light(0, 0, 1, 1), {rect(-0.3, 0.1, -0.3, 0.2, 0.3), rect(-0.1, 0.3, -0.1, 0.4, 0.6)});
+  auto cpu_us = [](std::clock_t t0) { return 1e6 * double(std::clock() - t0) / CLOCKS_PER_SEC; };
+  const int n = 60;
+  int classes[3] = {0, 0, 0};
+  double sink = 0;
+  const std::clock_t t0 = std::clock();
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      const VisibleLight v = visible(s, {-1.5 + 3.0 * i / n, -1.5 + 3.0 * j / n, 0}, kUp);
+      ++classes[v.visibility_class];
+      sink += v.factor;
+    }
+  std::printf("[ timing   ] visible_light_factor, 2 occluders, %d floor points: %.1f us CPU per call "
+              "(class 0/1/2: %d/%d/%d)\n", n * n, cpu_us(t0) / (n * n), classes[0], classes[1], classes[2]);
+  // Single points, over and over: one projection over the light (convex cut,
+  // no arrangement) and two overlapping ones (Boolean union and difference).
+  const int reps = 2000;
+  for (const Vec3 p : {Vec3{0.5, 0.5, 0}, Vec3{0.05, 0.02, 0}}) {
+    const std::clock_t t1 = std::clock();
+    for (int i = 0; i < reps; ++i) sink += visible(s, p, kUp).factor;
+    std::printf("[ timing   ] visible_light_factor at %s: %.1f us CPU per call\n",
+                p.x == 0.5 ? "a point under one occluder" : "a point under two", cpu_us(t1) / reps);
+  }
+  EXPECT_GT(sink, 0);
+}
+
+}  // namespace
+}  // namespace penumbra

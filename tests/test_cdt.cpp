@@ -1,0 +1,75 @@
+// The per-polygon constrained triangulation: constraints become edges, keep
+// their kinds through refinement, and D0 edges split the vertices on them.
+#include <gtest/gtest.h>
+
+#include "meshing/cdt.h"
+
+namespace penumbra {
+namespace {
+
+PolygonCdtInput square_with(std::vector<KindedSegment> constraints, double max_edge) {
+  PolygonCdtInput in;
+  in.boundary = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}};
+  in.frame = Frame::from_polygon(in.boundary);
+  in.constraints = std::move(constraints);
+  in.max_edge = max_edge;
+  in.snap_tolerance = 1e-9;
+  return in;
+}
+
+double total_area(const PolygonCdtOutput& out) {
+  double a = 0;
+  for (const auto& t : out.triangles)
+    a += 0.5 * length(cross(out.positions[std::size_t(t[1])] - out.positions[std::size_t(t[0])],
+                            out.positions[std::size_t(t[2])] - out.positions[std::size_t(t[0])]));
+  return a;
+}
+
+TEST(Cdt, InteriorConstraintKeepsItsKindThroughRefinement) {
+  const auto out = triangulate_constrained(square_with({{{0.2, 0.3, 0}, {0.8, 0.6, 0}, 2}}, 0.1));
+  EXPECT_NEAR(total_area(out), 1.0, 1e-12);
+  double covered = 0;
+  for (const auto& e : out.constrained_edges) {
+    EXPECT_EQ(e.kind, 2);
+    covered += distance(e.a, e.b);
+  }
+  EXPECT_NEAR(covered, distance(Vec3{0.2, 0.3, 0}, Vec3{0.8, 0.6, 0}), 1e-12);
+}
+
+TEST(Cdt, CrossingConstraintsAndBoundaryEnds) {
+  const auto out = triangulate_constrained(square_with(
+      {{{0, 0.5, 0}, {1, 0.5, 0}, 1}, {{0.5, 0.1, 0}, {0.5, 0.9, 0}, 2}}, 0.2));
+  EXPECT_NEAR(total_area(out), 1.0, 1e-12);
+}
+
+TEST(Cdt, D0EdgeDuplicatesItsVertices) {
+  // A D0 line right across the square: every vertex on it has two copies.
+  const auto out = triangulate_constrained(square_with({{{0, 0.5, 0}, {1, 0.5, 0}, 0}}, 0.25));
+  std::size_t on_line = 0;
+  for (std::size_t v = 0; v < out.positions.size(); ++v)
+    if (out.positions[v].y == 0.5) {
+      ++on_line;
+      EXPECT_GT(length(out.side[v]), 0.5) << "copy " << v << " has no side";
+    }
+  std::size_t distinct = 0;
+  for (std::size_t v = 0; v < out.positions.size(); ++v)
+    if (out.positions[v].y == 0.5) {
+      bool first = true;
+      for (std::size_t u = 0; u < v; ++u) first = first && out.positions[u] != out.positions[v];
+      distinct += first;
+    }
+  EXPECT_EQ(on_line, 2 * distinct);
+  // No triangle uses copies from both sides: every triangle's vertices on the
+  // line have sides pointing towards the triangle's centroid.
+  for (const auto& t : out.triangles) {
+    const Vec3 c = (out.positions[std::size_t(t[0])] + out.positions[std::size_t(t[1])] +
+                    out.positions[std::size_t(t[2])]) / 3.0;
+    for (int k : t)
+      if (out.positions[std::size_t(k)].y == 0.5) {
+        EXPECT_GT(dot(out.side[std::size_t(k)], c - out.positions[std::size_t(k)]), 0);
+      }
+  }
+}
+
+}  // namespace
+}  // namespace penumbra
