@@ -23,7 +23,8 @@ std::vector<PairJob> partial_pairs(const Scene& scene, const PairTable& pairs) {
     for (int r = 0; r < int(scene.polygons.size()); ++r)
       if (r != l && pairs(l, r) == PairClass::partial) jobs.push_back({l, r, {}});
   tbb::parallel_for(std::size_t(0), jobs.size(), [&](std::size_t k) {
-    classify_pair(scene, jobs[k].light, jobs[k].receiver, &jobs[k].occluders);
+    if (const auto* known = pairs.occluders(jobs[k].light, jobs[k].receiver)) jobs[k].occluders = *known;
+    else classify_pair(scene, jobs[k].light, jobs[k].receiver, &jobs[k].occluders);
   });
   return jobs;
 }

@@ -173,3 +173,30 @@ TEST(Cli, ThreadsGiveIdenticalBytes) {
 
 }  // namespace
 }  // namespace penumbra
+
+namespace penumbra {
+namespace {
+
+TEST(Cli, SvgDrawsOneReceiver) {
+  TempDir dir;
+  // The floor of small_obj with a floating occluder between it and the light.
+  const std::string obj = dir.write("scene.obj", small_obj() +
+                                                     "v 0.4 0.5 0.4\nv 0.6 0.5 0.4\nv 0.6 0.5 0.6\nv 0.4 0.5 0.6\n"
+                                                     "usemtl white\nf 9 12 11 10\n");
+  dir.write("scene.mtl", kMtl);
+  const std::string svg = dir.file("floor.svg");
+  RunResult r = test::run_penumbra("svg '" + obj + "' -o '" + svg + "' --polygon 0 --max-edge 0.2 --quiet", dir);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::ifstream in(svg);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  EXPECT_EQ(ss.str().rfind("<svg", 0), 0u);
+  EXPECT_NE(ss.str().find("polygon 0"), std::string::npos);
+  EXPECT_NE(ss.str().find("<line"), std::string::npos) << "no shadow boundary drawn";
+  r = test::run_penumbra("svg '" + obj + "' -o '" + dir.file("x.svg") + "' --polygon 99 --quiet", dir);
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("no polygon 99"), std::string::npos) << r.err;
+}
+
+}  // namespace
+}  // namespace penumbra

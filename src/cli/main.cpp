@@ -261,6 +261,14 @@ int run(int argc, char** argv) {
   ref->add_option("--exposure", render_cli.exposure, "PNG exposure (default: automatic)")->check(CLI::PositiveNumber);
   add_common(*ref, common);
 
+  int svg_polygon = 0;
+  auto* svg = app.add_subcommand("svg", "draw one polygon's mesh and shadow boundaries as SVG");
+  svg->add_option("scene", input, "SCENE.obj")->required();
+  svg->add_option("-o,--output", output, "OUT.svg")->required();
+  svg->add_option("--polygon", svg_polygon, "polygon index (as in the report and --stats)")->required();
+  add_mesh_options(*svg, mesh_cli);
+  add_common(*svg, common);
+
   auto* cmp = app.add_subcommand("compare", "mean relative error of A.exr against reference B.exr");
   cmp->add_option("a", input, "A.exr")->required();
   cmp->add_option("reference", other, "B.exr")->required();
@@ -279,6 +287,14 @@ int run(int argc, char** argv) {
   if (*mesh) return cmd_mesh(input, output, mesh_cli, common);
   if (*render) return cmd_render(input, output, mesh_cli, render_cli, common);
   if (*ref) return cmd_reference(input, output, render_cli, pt);
+  if (*svg) {
+    require_readable(input);
+    MeshCommandOptions o = finish(mesh_cli);
+    o.solver.bounces = 0;  // the drawing needs the mesh, not the solution
+    const LitScene lit = run_mesh_stage(input, o);
+    write_receiver_svg(output, lit, svg_polygon);
+    return 0;
+  }
   return cmd_compare(input, other);
 }
 

@@ -55,7 +55,9 @@ std::vector<std::vector<int>> pair_occluders(const Scene& s, const PairTable& pa
   std::vector<std::vector<int>> occ(s.lights.size() * n);
   tbb::parallel_for(std::size_t(0), occ.size(), [&](std::size_t k) {
     const int l = s.lights[k / n], r = int(k % n);
-    if (pairs(l, r) == PairClass::partial) classify_pair(s, l, r, &occ[k]);
+    if (pairs(l, r) != PairClass::partial) return;
+    if (const auto* known = pairs.occluders(l, r)) occ[k] = *known;
+    else classify_pair(s, l, r, &occ[k]);
   });
   return occ;
 }

@@ -87,6 +87,9 @@ struct ReportInput {
   std::string command, scene_path;
   int threads = 0;
 };
+/// Draws one polygon's mesh and shadow boundaries (coloured by kind) as SVG.
+void write_receiver_svg(const std::string& path, const LitScene& lit, int polygon);
+
 /// Writes the report JSON of DESIGN.md §6 atomically.
 void write_report(const std::string& path, const ReportInput& input);
 

@@ -104,8 +104,10 @@ PairTable::PairTable(const Scene& scene, std::size_t max_polygons)
   }
   for (std::size_t k = 0; k < sources.size(); ++k) light_row_[std::size_t(sources[k])] = int(k);
   table_.resize(sources.size() * n_);
+  occluders_.resize(sources.size() * n_);
   tbb::parallel_for(std::size_t(0), sources.size(), [&](std::size_t k) {
-    for (std::size_t r = 0; r < n_; ++r) table_[k * n_ + r] = classify_pair(scene, sources[k], int(r));
+    for (std::size_t r = 0; r < n_; ++r)
+      table_[k * n_ + r] = classify_pair(scene, sources[k], int(r), &occluders_[k * n_ + r]);
   });
 }
 
@@ -114,6 +116,12 @@ PairClass PairTable::operator()(int source, int receiver) const {
   if (row >= 0) return table_[std::size_t(row) * n_ + std::size_t(receiver)];
   const double tol = SceneTolerances::of(*scene_).length;
   return pair_faces_away(*scene_, source, receiver, tol) ? PairClass::culled : PairClass::partial;
+}
+
+const std::vector<int>* PairTable::occluders(int source, int receiver) const {
+  const int row = light_row_[std::size_t(source)];
+  if (row < 0) return nullptr;
+  return &occluders_[std::size_t(row) * n_ + std::size_t(receiver)];
 }
 
 PairTable::Counts PairTable::light_pair_counts() const {

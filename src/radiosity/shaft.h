@@ -52,6 +52,9 @@ class PairTable {
   /// "partial" when they do not face away (rays are then always cast).
   explicit PairTable(const Scene& scene, std::size_t max_polygons = 128);
   PairClass operator()(int source, int receiver) const;
+  /// The polygons that may block a partial pair; null when not known (pairs
+  /// beyond the table's size), in which case anything may block it.
+  const std::vector<int>* occluders(int source, int receiver) const;
   struct Counts {
     std::size_t total = 0, culled = 0, unoccluded = 0, partial = 0, umbra = 0;
   };
@@ -63,6 +66,7 @@ class PairTable {
   std::size_t n_;
   bool full_;
   std::vector<PairClass> table_;  // n*n when full_, else lights x n
+  std::vector<std::vector<int>> occluders_;  // same layout, filled for partial pairs
   std::vector<int> light_row_;    // polygon -> row in table_ when !full_, -1 otherwise
 };
 

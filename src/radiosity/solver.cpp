@@ -30,7 +30,7 @@ namespace {
 struct Elements {
   std::vector<Vec3> centroid, normal;
   std::vector<std::array<Vec3, 3>> corners;
-  std::vector<double> area;
+  std::vector<double> area, radius;  // radius: farthest corner from the centroid
   std::vector<int> polygon;
   std::vector<RgbD> rho, emitted, direct;  // direct: irradiance H_d (mean of the vertices)
   std::size_t size() const { return area.size(); }
@@ -39,7 +39,7 @@ struct Elements {
 Elements make_elements(const Scene& scene, const Mesh& mesh, const std::vector<RgbD>& hv) {
   Elements e;
   const std::size_t n = mesh.triangle_count();
-  e.centroid.resize(n); e.normal.resize(n); e.corners.resize(n); e.area.resize(n);
+  e.centroid.resize(n); e.normal.resize(n); e.corners.resize(n); e.area.resize(n); e.radius.resize(n);
   e.polygon.resize(n); e.rho.resize(n); e.emitted.resize(n); e.direct.resize(n);
   for (std::size_t t = 0; t < n; ++t) {
     const auto& f = mesh.triangles[t];
@@ -47,6 +47,7 @@ Elements make_elements(const Scene& scene, const Mesh& mesh, const std::vector<R
                     mesh.positions[std::size_t(f[2])]};
     e.centroid[t] = mesh.triangle_centroid(t);
     e.area[t] = mesh.triangle_area(t);
+    for (const Vec3& c : e.corners[t]) e.radius[t] = std::max(e.radius[t], distance(c, e.centroid[t]));
     e.polygon[t] = mesh.triangle_polygon[t];
     // The polygon's normal, not the triangle's: they agree to rounding, and
     // all elements of a polygon then share one exact plane.
@@ -75,10 +76,40 @@ class FactorEvaluator {
     const auto& tri = e_.corners[j];
     const double f = point_front_form_factor(e_.centroid[i], e_.normal[i], tri, e_.normal[j]);
     if (f <= 0 || c == PairClass::unoccluded) return f;
+    if (!may_block(i, j, pairs_.occluders(pj, pi))) return f;
     return f * visible_fraction(i, j);
   }
 
  private:
+  /// Element-level culling inside a partial polygon pair: the rays from i's
+  /// centroid to points of j stay within the capsule of radius r_j around the
+  /// centroid-to-centroid segment, so an occluder whose bounding box (grown
+  /// by that radius) misses the segment cannot block any of them.
+  bool may_block(std::size_t i, std::size_t j, const std::vector<int>* occluders) const {
+    if (!occluders) return true;
+    const Vec3 a = e_.centroid[i], d = e_.centroid[j] - a;
+    const double r = e_.radius[j];
+    for (int o : *occluders) {
+      const Bounds3& b = scene_.polygons[std::size_t(o)].bounds;
+      double t0 = 0, t1 = 1;
+      bool hit = true;
+      for (int k = 0; k < 3 && hit; ++k) {
+        const double lo = b.lo[k] - r, hi = b.hi[k] + r;
+        if (d[k] == 0) {
+          hit = a[k] >= lo && a[k] <= hi;
+          continue;
+        }
+        double u = (lo - a[k]) / d[k], v = (hi - a[k]) / d[k];
+        if (u > v) std::swap(u, v);
+        t0 = std::max(t0, u);
+        t1 = std::min(t1, v);
+        hit = t0 <= t1;
+      }
+      if (hit) return true;
+    }
+    return false;
+  }
+
   /// Fraction of `samples_` stratified points on triangle j that i's centroid sees.
   double visible_fraction(std::size_t i, std::size_t j) const {
     Rng rng(hash_ids(i, j, 0x5010e));
