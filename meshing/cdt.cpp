@@ -146,6 +146,15 @@ class Builder {
     }
   }
 
+  bool on_constraint(Vertex v) const {
+    auto e = cdt_.incident_edges(v), done = e;
+    if (e == nullptr) return false;
+    do {
+      if (cdt_.is_constrained(*e)) return true;
+    } while (++e != done);
+    return false;
+  }
+
   /// Kind of a constrained edge: the strongest of the constraints it lies on.
   std::uint8_t edge_kind(Vertex a, Vertex b) const {
     std::uint8_t k = kBoundary;
@@ -163,7 +172,7 @@ class Builder {
     for (auto v = cdt_.finite_vertices_begin(); v != cdt_.finite_vertices_end(); ++v) {
       v->info().index = int(out_.positions.size());
       out_.positions.push_back(world(v));
-      if (v->info().boundary < 0) out_.interior_vertices.push_back(out_.positions.back());
+      if (v->info().boundary < 0 && !on_constraint(v)) out_.free_vertices.push_back(out_.positions.back());
       out_.side.push_back({});
     }
   }

@@ -30,7 +30,7 @@ struct PolygonCdtOutput {
                                                // a D0 edge (zero when not duplicated)
   std::vector<std::array<int, 3>> triangles;   // counter-clockwise about frame.n
   std::vector<Vec3> boundary_steiner;          // points the refinement added on the boundary
-  std::vector<Vec3> interior_vertices;         // every vertex not on the boundary loop
+  std::vector<Vec3> free_vertices;             // vertices on neither the boundary nor a constraint
   std::vector<KindedSegment> constrained_edges;  // interior constrained edges after refinement
   bool refinement_truncated = false;           // the vertex budget stopped the refinement
 };

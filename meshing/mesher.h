@@ -27,6 +27,9 @@ struct MeshingOptions {
   /// is re-triangulated with its earlier vertices kept and no refinement, so
   /// the process always ends, conforming.
   int refining_rounds = 3;
+  /// Extra vertices per polygon (adaptive refinement puts them where the
+  /// interpolation error is large); kept as they are. May be empty.
+  std::vector<std::vector<Vec3>> extra_points;
 };
 
 /// The max_edge used when none is given: 1/24 of the scene's size.

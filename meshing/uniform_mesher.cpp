@@ -34,7 +34,13 @@ PolygonCdtOutput mesh_one(const Scene& scene, const ConformingBoundary& cb, int 
   in.boundary = cb.boundary(p);
   in.constraints = constraints;
   in.max_edge = previous ? 0.0 : opt.max_edge;
-  if (previous) in.interior_points = previous->interior_vertices;
+  if (previous) {
+    // Keep the earlier mesh: its constrained sub-edges (so the points that
+    // split a constraint stay exactly its ends) and its other vertices.
+    in.constraints = previous->constrained_edges;
+    in.interior_points = previous->free_vertices;
+  }
+  else if (std::size_t(p) < opt.extra_points.size()) in.interior_points = opt.extra_points[std::size_t(p)];
   in.min_angle_deg = opt.min_angle_deg;
   in.snap_tolerance = conforming_tolerance(scene);
   try {

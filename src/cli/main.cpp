@@ -48,6 +48,12 @@ void add_mesh_options(CLI::App& app, MeshCli& m) {
   app.add_option("--direct", m.direct, "direct light where occluded: exact (backprojection) or sampled (rays)")
       ->check(CLI::IsMember({"exact", "sampled"}));
   app.add_flag("--no-trim", m.no_trim, "keep critical surfaces untrimmed by visibility");
+  app.add_option("--adaptive", m.opt.adaptive_passes,
+                 "passes of error-driven refinement of the discontinuity mesh (0: none)")
+      ->check(CLI::Range(0, 16));
+  app.add_option("--adaptive-tolerance", m.opt.adaptive_tolerance,
+                 "refine where interpolation misses exact direct light by this fraction of the receiver's peak")
+      ->check(CLI::Range(1e-6, 1.0));
   app.add_flag("--stats", m.stats, "print per-stage counters on stderr");
   app.add_option("--max-edge", m.opt.max_edge, "longest element edge, scene units (default: size/24)")
       ->check(CLI::PositiveNumber);
@@ -101,13 +107,14 @@ void print_stats(const LitScene& lit) {
                "  pairs: %zu total, %zu culled, %zu unoccluded, %zu partial, %zu umbra\n"
                "  traced segments: d0 %zu, d1 %zu, d2 %zu (EEE skipped; %zu pairs with 2+ occluders)\n"
                "  arrangement: %zu vertices, %zu faces, edges d0 %zu d1 %zu d2 %zu\n"
-               "  mesh: %zu vertices, %zu triangles; rays %llu\n"
+               "  mesh: %zu vertices, %zu triangles (%d adaptive passes, %zu points); rays %llu\n"
                "  seconds: events %.3f, arrangement %.3f, triangulation %.3f, mesh %.3f, direct %.3f, solve %.3f\n"
                "  solver: %s, %d iterations, residual %.3g\n",
                lit.mesh_method.c_str(), lit.max_edge, lit.direct_method.c_str(), p.total, p.culled,
                p.unoccluded, p.partial, p.umbra, d.traced[0], d.traced[1], d.traced[2], d.eee_candidate_pairs,
                d.arrangement_vertices, d.arrangement_faces, d.arrangement_edges[0], d.arrangement_edges[1],
-               d.arrangement_edges[2], lit.mesh.vertex_count(), lit.mesh.triangle_count(),
+               d.arrangement_edges[2], lit.mesh.vertex_count(), lit.mesh.triangle_count(), lit.adaptive_passes_run,
+               lit.adaptive_points,
                static_cast<unsigned long long>(lit.rays), d.events_s, d.arrangement_s, d.triangulation_s,
                lit.timings.mesh, lit.timings.direct, lit.timings.solve, lit.solve.method.c_str(),
                lit.solve.iterations, lit.solve.residual);

@@ -62,6 +62,41 @@ std::vector<std::vector<int>> pair_occluders(const Scene& s, const PairTable& pa
   return occ;
 }
 
+/// One pass of a-posteriori refinement (Cohen et al. 1986's adaptive
+/// subdivision, on the discontinuity mesh as in Lischinski, Tampieri &
+/// Greenberg 1993): on receivers with a partial pair, a triangle whose centroid
+/// value, interpolated from its vertices, misses the exact direct light there
+/// by more than `tol` of the receiver's brightest vertex gets its centroid
+/// as a new vertex. Returns the number of points added to options.extra_points.
+std::size_t add_adaptive_points(const Scene& s, const Mesh& mesh, const Visibility& vis, const PairTable& pairs,
+                                const DirectOptions& dopt, double tol, MeshingOptions& mopt) {
+  const std::size_t n = s.polygons.size();
+  std::vector<bool> shadowed(n, false);
+  for (int l : s.lights)
+    for (std::size_t r = 0; r < n; ++r) shadowed[r] = shadowed[r] || pairs(l, int(r)) == PairClass::partial;
+  const auto hv = direct_irradiance(s, mesh, vis, pairs, dopt);
+  std::vector<double> peak(n, 0.0);
+  for (std::size_t v = 0; v < mesh.vertex_count(); ++v)
+    peak[std::size_t(mesh.vertex_polygon[v])] = std::max(peak[std::size_t(mesh.vertex_polygon[v])], hv[v].mean());
+  std::vector<std::uint8_t> refine(mesh.triangle_count(), 0);
+  tbb::parallel_for(std::size_t(0), mesh.triangle_count(), [&](std::size_t t) {
+    const int p = mesh.triangle_polygon[t];
+    if (!shadowed[std::size_t(p)] || !(peak[std::size_t(p)] > 0)) return;
+    const auto& f = mesh.triangles[t];
+    const RgbD interp = (hv[std::size_t(f[0])] + hv[std::size_t(f[1])] + hv[std::size_t(f[2])]) / 3.0;
+    const RgbD exact = direct_at(s, mesh.triangle_centroid(t), p, vis, pairs, dopt, t);
+    refine[t] = std::abs(exact.mean() - interp.mean()) > tol * peak[std::size_t(p)];
+  });
+  mopt.extra_points.resize(n);
+  std::size_t added = 0;
+  for (std::size_t t = 0; t < mesh.triangle_count(); ++t)  // serial: order independent of threads
+    if (refine[t]) {
+      mopt.extra_points[std::size_t(mesh.triangle_polygon[t])].push_back(mesh.triangle_centroid(t));
+      ++added;
+    }
+  return added;
+}
+
 }  // namespace
 
 LitScene run_mesh_stage(Scene scene, const MeshCommandOptions& options) {
@@ -75,23 +110,7 @@ LitScene run_mesh_stage(Scene scene, const MeshCommandOptions& options) {
   const auto bvh = build_scene_visibility(s);
   const PairTable pairs(s);
   lit.pairs = pairs.light_pair_counts();
-  MeshingOptions mopt;
-  mopt.max_edge = options.max_edge > 0 ? options.max_edge : default_max_edge(s);
-  lit.max_edge = mopt.max_edge;
-  if (options.mesh == MeshMethod::discontinuity) {
-    lit.mesh_method = "discontinuity";
-    EventOptions eo;
-    eo.trim = options.trim_events;
-    DiscontinuityMesh dm = mesh_discontinuity(s, *bvh, pairs, mopt, eo);
-    copy_stats(dm, lit);
-    lit.mesh = std::move(dm.mesh);
-  } else {
-    lit.mesh_method = "uniform";
-    lit.mesh = mesh_uniform(s, mopt);
-  }
-  lit.timings.mesh = t.seconds();
 
-  t.reset();
   DirectOptions dopt = options.direct;
   std::vector<std::vector<int>> occluders;
   lit.direct_method = options.direct_method == DirectMethod::exact ? "exact" : "sampled";
@@ -105,6 +124,31 @@ LitScene run_mesh_stage(Scene scene, const MeshCommandOptions& options) {
       return visible_light_factor(s, p, nrm, l, occ).factor;
     };
   }
+
+  MeshingOptions mopt;
+  mopt.max_edge = options.max_edge > 0 ? options.max_edge : default_max_edge(s);
+  lit.max_edge = mopt.max_edge;
+  if (options.mesh == MeshMethod::discontinuity) {
+    lit.mesh_method = "discontinuity";
+    EventOptions eo;
+    eo.trim = options.trim_events;
+    DiscontinuityMesh dm = mesh_discontinuity(s, *bvh, pairs, mopt, eo);
+    for (int pass = 0; pass < options.adaptive_passes; ++pass) {
+      const std::size_t added = add_adaptive_points(s, dm.mesh, *bvh, pairs, dopt, options.adaptive_tolerance, mopt);
+      if (added == 0) break;
+      lit.adaptive_points += added;
+      lit.adaptive_passes_run = pass + 1;
+      dm = mesh_discontinuity(s, *bvh, pairs, mopt, eo);
+    }
+    copy_stats(dm, lit);
+    lit.mesh = std::move(dm.mesh);
+  } else {
+    lit.mesh_method = "uniform";
+    lit.mesh = mesh_uniform(s, mopt);
+  }
+  lit.timings.mesh = t.seconds();
+
+  t.reset();
   const auto direct = direct_irradiance(s, lit.mesh, *bvh, pairs, dopt);
   lit.timings.direct = t.seconds();
 

@@ -32,6 +32,13 @@ struct MeshCommandOptions {
   DirectOptions direct;
   SolverOptions solver;
   bool trim_events = true;
+  /// Adaptive refinement of the discontinuity mesh on shadowed receivers (off
+  /// by default; --adaptive N):
+  /// up to this many passes insert the centroid of every triangle whose
+  /// linear interpolation misses the exact direct light there by more than
+  /// adaptive_tolerance of the receiver's brightest vertex.
+  int adaptive_passes = 0;
+  double adaptive_tolerance = 0.005;
 };
 
 /// Counters of the discontinuity mesher, for the report and --stats.
@@ -57,6 +64,8 @@ struct LitScene {
   double max_edge = 0;
   std::string mesh_method;
   std::string direct_method;
+  int adaptive_passes_run = 0;
+  std::size_t adaptive_points = 0;
   DiscontinuityCounts discontinuities;
   /// Per polygon: the constrained interior mesh edges (shadow boundaries).
   std::vector<std::vector<std::array<Vec3, 2>>> boundary_edges;

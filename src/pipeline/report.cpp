@@ -54,7 +54,8 @@ void write_report(const std::string& path, const ReportInput& in) {
                                  {"eee", "skipped"},
                                  {"eee_candidate_pairs", d.eee_candidate_pairs}};
     j["mesh"] = {{"method", lit->mesh_method}, {"max_edge", lit->max_edge},
-                 {"direct", lit->direct_method}};
+                 {"direct", lit->direct_method}, {"adaptive_passes", lit->adaptive_passes_run},
+                 {"adaptive_points", lit->adaptive_points}};
     j["stage_timings_s"] = {{"events", d.events_s}, {"arrangement", d.arrangement_s},
                             {"triangulation", d.triangulation_s}};
     j["warnings"] = lit->warnings;

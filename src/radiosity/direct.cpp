@@ -11,6 +11,26 @@
 
 namespace penumbra {
 
+RgbD direct_at(const Scene& scene, const Vec3& p, int receiver, const Visibility& vis,
+               const PairTable& pairs, const DirectOptions& options, std::uint64_t seed) {
+  const Vec3& n = scene.polygons[std::size_t(receiver)].normal;
+  RgbD sum;
+  for (int l : scene.lights) {
+    const PairClass c = pairs(l, receiver);
+    if (c == PairClass::culled || c == PairClass::umbra) continue;
+    const ScenePolygon& light = scene.polygons[std::size_t(l)];
+    double f;
+    if (c == PairClass::unoccluded)
+      f = point_front_form_factor(p, n, light.vertices, light.normal);
+    else if (options.partial_factor)
+      f = options.partial_factor(p, n, l, receiver);
+    else
+      f = point_light_factor(p, n, light, vis, options.light_samples, hash_ids(seed, std::uint64_t(l), 0xd1ec7));
+    sum += scene.material_of(l).emitted_radiosity() * f;
+  }
+  return sum;
+}
+
 std::vector<RgbD> direct_irradiance(const Scene& scene, const Mesh& mesh, const Visibility& vis,
                                     const PairTable& pairs, const DirectOptions& options) {
   std::vector<RgbD> h(mesh.vertex_count());
@@ -21,22 +41,7 @@ std::vector<RgbD> direct_irradiance(const Scene& scene, const Mesh& mesh, const 
     // each copy gets the limit from that side (1e-7 of the scene moves the
     // value by a relative O(1e-7), far below every tolerance that matters).
     const Vec3 p = mesh.positions[v] + mesh.side_of(v) * (1e-7 * scene.size());
-    const Vec3& n = scene.polygons[std::size_t(receiver)].normal;
-    RgbD sum;
-    for (int l : scene.lights) {
-      const PairClass c = pairs(l, receiver);
-      if (c == PairClass::culled || c == PairClass::umbra) continue;
-      const ScenePolygon& light = scene.polygons[std::size_t(l)];
-      double f;
-      if (c == PairClass::unoccluded)
-        f = point_front_form_factor(p, n, light.vertices, light.normal);
-      else if (options.partial_factor)
-        f = options.partial_factor(p, n, l, receiver);
-      else
-        f = point_light_factor(p, n, light, vis, options.light_samples, hash_ids(v, std::uint64_t(l), 0xd1ec7));
-      sum += scene.material_of(l).emitted_radiosity() * f;
-    }
-    h[v] = sum;
+    h[v] = direct_at(scene, p, receiver, vis, pairs, options, v);
     progress.advance();
   });
   progress.done();

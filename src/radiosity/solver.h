@@ -25,6 +25,12 @@ struct DirectOptions {
   std::function<double(const Vec3& p, const Vec3& n, int light, int receiver)> partial_factor;
 };
 
+/// Irradiance H (W/m^2) from every light at a point p on `receiver` (p is
+/// evaluated as it is: pass a point inside the polygon or on its side of a
+/// D0 edge). `seed` drives the sampled mode only.
+RgbD direct_at(const Scene& scene, const Vec3& p, int receiver, const Visibility& vis,
+               const PairTable& pairs, const DirectOptions& options, std::uint64_t seed);
+
 /// Irradiance H (W/m^2) at every mesh vertex from every light: exact analytic
 /// factor for unoccluded pairs, visibility-weighted by stratified rays for
 /// partial ones, nothing for culled ones.
