@@ -153,13 +153,17 @@ TEST(Cli, MeshThenReRenderThePly) {
 
 TEST(Cli, ThreadsGiveIdenticalBytes) {
   TempDir dir;
-  const std::string obj = dir.write("scene.obj", small_obj());
+  // With an occluder, so shadow events, backprojection and adaptive
+  // refinement all run in parallel.
+  const std::string obj = dir.write("scene.obj", small_obj() +
+                                                     "v 0.4 0.5 0.4\nv 0.6 0.5 0.4\nv 0.6 0.5 0.6\nv 0.4 0.5 0.6\n"
+                                                     "usemtl white\nf 9 12 11 10\n");
   dir.write("scene.mtl", kMtl);
   dir.write("scene.camera.json", kCamera);
   for (const std::string t : {"1", "2"}) {
     const RunResult r = test::run_penumbra("render '" + obj + "' -o '" + dir.file("t" + t + ".exr") +
                                                "' --lit-mesh '" + dir.file("t" + t + ".ply") +
-                                               "' --threads " + t + " --quiet",
+                                               "' --adaptive 2 --threads " + t + " --quiet",
                                            dir);
     ASSERT_EQ(r.exit_code, 0) << r.err;
   }

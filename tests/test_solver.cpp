@@ -137,3 +137,29 @@ TEST(Solver, UnoccludedSceneCastsNoShadowRay) {
 
 }  // namespace
 }  // namespace penumbra
+
+namespace penumbra {
+namespace {
+
+TEST(Pairs, WhollyShadowedReceiverIsCountedAsUmbra) {
+  // A small floor patch under a plate that hides the whole light from it.
+  test::SceneBuilder sb;
+  const int light = sb.material("light", {0.0f, 0.0f, 0.0f}, {5, 5, 5});
+  const int white = sb.material("white", {0.5f, 0.5f, 0.5f});
+  sb.quad({-0.25, 0, -0.25}, {-0.25, 0, 0.25}, {0.25, 0, 0.25}, {0.25, 0, -0.25}, white);  // floor, +y
+  sb.quad({-2, 1.5, -2}, {-2, 1.5, 2}, {2, 1.5, 2}, {2, 1.5, -2}, white);                  // plate, +y
+  sb.quad({-0.5, 3, -0.5}, {0.5, 3, -0.5}, {0.5, 3, 0.5}, {-0.5, 3, 0.5}, light);          // light, -y
+  MeshCommandOptions o;
+  o.max_edge = 0.2;
+  o.solver.bounces = 0;
+  const LitScene lit = run_mesh_stage(sb.build(), o);
+  EXPECT_EQ(lit.pairs.umbra, 1u);  // (light, floor)
+  EXPECT_EQ(lit.pairs.partial, 0u);
+  for (std::size_t v = 0; v < lit.mesh.vertex_count(); ++v)
+    if (lit.mesh.vertex_polygon[v] == 0) {
+      EXPECT_EQ(lit.mesh.radiosity[v].g, 0.0f);
+    }
+}
+
+}  // namespace
+}  // namespace penumbra

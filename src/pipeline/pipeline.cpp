@@ -97,6 +97,29 @@ std::size_t add_adaptive_points(const Scene& s, const Mesh& mesh, const Visibili
   return added;
 }
 
+/// A partial (light, receiver) pair whose every mesh vertex sees none of the
+/// light is reported as umbra: the receiver is wholly in its shadow.
+void count_umbra_pairs(const Scene& s, const Mesh& mesh, const std::vector<std::vector<int>>& occluders,
+                       PairTable::Counts& counts) {
+  const std::size_t n = s.polygons.size();
+  std::vector<std::vector<std::size_t>> vertices(n);
+  for (std::size_t v = 0; v < mesh.vertex_count(); ++v) vertices[std::size_t(mesh.vertex_polygon[v])].push_back(v);
+  std::vector<std::uint8_t> umbra(occluders.size(), 0);
+  tbb::parallel_for(std::size_t(0), occluders.size(), [&](std::size_t k) {
+    if (occluders[k].empty()) return;
+    const int l = s.lights[k / n], r = int(k % n);
+    const Vec3& nrm = s.polygons[std::size_t(r)].normal;
+    bool hidden = !vertices[std::size_t(r)].empty();
+    for (std::size_t v : vertices[std::size_t(r)]) {
+      const Vec3 p = mesh.positions[v] + mesh.side_of(v) * (1e-7 * s.size());
+      if (visible_light_factor(s, p, nrm, l, occluders[k]).visibility_class != 0) { hidden = false; break; }
+    }
+    umbra[k] = hidden;
+  });
+  for (std::uint8_t u : umbra)
+    if (u) { ++counts.umbra; --counts.partial; }
+}
+
 }  // namespace
 
 LitScene run_mesh_stage(Scene scene, const MeshCommandOptions& options) {
@@ -150,6 +173,7 @@ LitScene run_mesh_stage(Scene scene, const MeshCommandOptions& options) {
 
   t.reset();
   const auto direct = direct_irradiance(s, lit.mesh, *bvh, pairs, dopt);
+  if (options.direct_method == DirectMethod::exact) count_umbra_pairs(s, lit.mesh, occluders, lit.pairs);
   lit.timings.direct = t.seconds();
 
   t.reset();
