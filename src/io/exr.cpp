@@ -24,12 +24,7 @@ static_assert(sizeof(Rgb) == 3 * sizeof(float), "Rgb must be three packed floats
 const char* const kChannels[3] = {"R", "G", "B"};
 
 void check_writable(const std::string& path, const Image& image) {
-  if (image.width <= 0 || image.height <= 0)
-    throw RunError(path + ": cannot write an empty image (" + std::to_string(image.width) + "x" +
-                   std::to_string(image.height) + ")");
-  if (image.pixels.size() != std::size_t(image.width) * std::size_t(image.height))
-    throw RunError(path + ": image has " + std::to_string(image.pixels.size()) + " pixels, expected " +
-                   std::to_string(image.width) + "x" + std::to_string(image.height));
+  check_image_shape(path, image);
   for (int y = 0; y < image.height; ++y)
     for (int x = 0; x < image.width; ++x)
       if (const Rgb& c = image.at(x, y); !c.finite())

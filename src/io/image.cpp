@@ -1,8 +1,18 @@
 #include <algorithm>
 
 #include "io/image.h"
+#include "util/error.h"
 
 namespace penumbra {
+
+void check_image_shape(const std::string& path, const Image& image) {
+  if (image.width <= 0 || image.height <= 0)
+    throw RunError(path + ": cannot write an empty image (" + std::to_string(image.width) + "x" +
+                   std::to_string(image.height) + ")");
+  if (image.pixels.size() != std::size_t(image.width) * std::size_t(image.height))
+    throw RunError(path + ": image has " + std::to_string(image.pixels.size()) + " pixels, expected " +
+                   std::to_string(image.width) + "x" + std::to_string(image.height));
+}
 
 Image downsample(const Image& image, int factor) {
   factor = std::max(1, factor);

@@ -19,6 +19,10 @@ struct Image {
   }
 };
 
+/// Throws RunError naming `path` when the image is empty or its pixel count
+/// does not match its size (checked before any output is written).
+void check_image_shape(const std::string& path, const Image& image);
+
 /// 32-bit float RGB EXR, ZIP compressed, written atomically. Throws RunError
 /// on failure or when a pixel is NaN or Inf.
 void write_exr(const std::string& path, const Image& image);

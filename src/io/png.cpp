@@ -93,19 +93,11 @@ void write_png_file(const std::string& path, const std::string& tmp, int width, 
   if (!error.empty()) throw RunError(path + ": PNG write failed: " + error);
 }
 
-void check_image(const std::string& path, const Image& image) {
-  if (image.width <= 0 || image.height <= 0)
-    throw RunError(path + ": cannot write an empty image (" + std::to_string(image.width) + "x" +
-                   std::to_string(image.height) + ")");
-  if (image.pixels.size() != std::size_t(image.width) * std::size_t(image.height))
-    throw RunError(path + ": image has " + std::to_string(image.pixels.size()) + " pixels, expected " +
-                   std::to_string(image.width) + "x" + std::to_string(image.height));
-}
 
 }  // namespace
 
 void write_png(const std::string& path, const Image& image, double exposure) {
-  check_image(path, image);
+  check_image_shape(path, image);
   std::vector<unsigned char> rgb(image.pixels.size() * 3);
   for (std::size_t i = 0; i < image.pixels.size(); ++i)
     for (int c = 0; c < 3; ++c) rgb[3 * i + std::size_t(c)] = tonemap_channel(image.pixels[i][c], exposure);

@@ -3,12 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
-#include <tbb/parallel_for.h>
-
 #include "render/renderer.h"
 #include "scene/scene.h"
-#include "util/error.h"
-#include "util/log.h"
 #include "util/random.h"
 
 namespace penumbra {
@@ -119,28 +115,9 @@ class Tracer {
 
 Image path_trace(const Scene& scene, const Visibility& bvh, const PinholeCamera& cam,
                  const PathTracerOptions& opt) {
-  Tracer tracer(scene, bvh, opt);
-  Image img(cam.width(), cam.height());
-  const int side = std::max(1, int(std::ceil(std::sqrt(double(std::max(1, opt.spp))))));
-  const int n = side * side;
-  Progress progress("path trace", std::uint64_t(cam.height()));
-  tbb::parallel_for(0, cam.height(), [&](int y) {
-    for (int x = 0; x < cam.width(); ++x) {
-      Rng rng(hash_ids(opt.seed, std::uint64_t(y) * std::uint64_t(cam.width()) + std::uint64_t(x)));
-      RgbD sum;
-      for (int k = 0; k < n; ++k) {
-        double u, v;
-        stratified_sample(k, side, rng.uniform(), rng.uniform(), u, v);
-        sum += tracer.radiance(cam.ray(x + u, y + v), rng);
-      }
-      const RgbD mean = sum / double(n);
-      if (!mean.finite()) throw RunError(fmt::format("path tracer: non-finite pixel ({}, {})", x, y));
-      img.at(x, y) = to_float(mean);
-    }
-    progress.advance();
-  });
-  progress.done();
-  return img;
+  const Tracer tracer(scene, bvh, opt);
+  return render_pixels(cam, opt.spp, opt.seed, "path trace",
+                       [&](const Ray& r, Rng& rng) { return tracer.radiance(r, rng); });
 }
 
 }  // namespace penumbra

@@ -6,8 +6,8 @@
 
 #include "geometry/mesh.h"
 #include "scene/scene.h"
+#include "util/error.h"
 #include "util/log.h"
-#include "util/random.h"
 
 namespace penumbra {
 
@@ -32,28 +32,36 @@ RgbD shade(const Mesh& mesh, const Hit& h, const Vec3& dir) {
 
 }  // namespace
 
-Image render_mesh(const Mesh& mesh, const Visibility& bvh, const PinholeCamera& cam,
-                  const RenderOptions& opt) {
+Image render_pixels(const PinholeCamera& cam, int spp, std::uint64_t seed, const char* stage,
+                    const RadianceFn& radiance) {
   Image img(cam.width(), cam.height());
-  const int side = std::max(1, int(std::ceil(std::sqrt(double(std::max(1, opt.spp))))));
+  const int side = std::max(1, int(std::ceil(std::sqrt(double(std::max(1, spp))))));
   const int n = side * side;
-  Progress progress("render", std::uint64_t(cam.height()));
+  Progress progress(stage, std::uint64_t(cam.height()));
   tbb::parallel_for(0, cam.height(), [&](int y) {
     for (int x = 0; x < cam.width(); ++x) {
-      Rng rng(hash_ids(opt.seed, std::uint64_t(y) * std::uint64_t(cam.width()) + std::uint64_t(x)));
+      Rng rng(hash_ids(seed, std::uint64_t(y) * std::uint64_t(cam.width()) + std::uint64_t(x)));
       RgbD sum;
       for (int k = 0; k < n; ++k) {
         double u, v;
         stratified_sample(k, side, rng.uniform(), rng.uniform(), u, v);
-        const Ray r = cam.ray(x + u, y + v);
-        sum += shade(mesh, bvh.intersect(r), r.direction);
+        sum += radiance(cam.ray(x + u, y + v), rng);
       }
-      img.at(x, y) = to_float(sum / double(n));
+      const RgbD mean = sum / double(n);
+      if (!mean.finite()) throw RunError(fmt::format("{}: non-finite pixel ({}, {})", stage, x, y));
+      img.at(x, y) = to_float(mean);
     }
     progress.advance();
   });
   progress.done();
   return img;
+}
+
+Image render_mesh(const Mesh& mesh, const Visibility& bvh, const PinholeCamera& cam,
+                  const RenderOptions& opt) {
+  return render_pixels(cam, opt.spp, opt.seed, "render", [&](const Ray& r, Rng&) {
+    return shade(mesh, bvh.intersect(r), r.direction);
+  });
 }
 
 }  // namespace penumbra

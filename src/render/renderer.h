@@ -2,8 +2,12 @@
 // linear interpolation of vertex radiosity. Output is radiance L = B / pi.
 #pragma once
 
+#include <cstdint>
+#include <functional>
+
 #include "io/image.h"
 #include "render/camera.h"
+#include "util/random.h"
 
 namespace penumbra {
 
@@ -19,5 +23,14 @@ Image render_mesh(const Mesh& mesh, const Visibility& mesh_bvh, const PinholeCam
 
 /// Jittered stratified sample k of n (n a square) in the unit square.
 void stratified_sample(int k, int side, double jx, double jy, double& u, double& v);
+
+/// The pixel loop shared by the display and the path tracer: rows in
+/// parallel, `spp` (rounded up to a square) stratified camera rays per pixel,
+/// each pixel's random numbers seeded from (seed, pixel index) so the image
+/// is the same at any thread count; the box-filtered mean of `radiance`.
+/// Throws RunError naming the pixel if it is not finite.
+using RadianceFn = std::function<RgbD(const Ray& ray, Rng& rng)>;
+Image render_pixels(const PinholeCamera& camera, int spp, std::uint64_t seed, const char* stage,
+                    const RadianceFn& radiance);
 
 }  // namespace penumbra
