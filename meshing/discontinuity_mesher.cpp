@@ -14,18 +14,14 @@ namespace {
 
 struct PairJob {
   int light, receiver;
-  std::vector<int> occluders;
+  const std::vector<int>* occluders;  // owned by the PairTable
 };
 
 std::vector<PairJob> partial_pairs(const Scene& scene, const PairTable& pairs) {
   std::vector<PairJob> jobs;
   for (int l : scene.lights)
     for (int r = 0; r < int(scene.polygons.size()); ++r)
-      if (r != l && pairs(l, r) == PairClass::partial) jobs.push_back({l, r, {}});
-  tbb::parallel_for(std::size_t(0), jobs.size(), [&](std::size_t k) {
-    if (const auto* known = pairs.occluders(jobs[k].light, jobs[k].receiver)) jobs[k].occluders = *known;
-    else classify_pair(scene, jobs[k].light, jobs[k].receiver, &jobs[k].occluders);
-  });
+      if (r != l && pairs(l, r) == PairClass::partial) jobs.push_back({l, r, pairs.occluders(l, r)});
   return jobs;
 }
 
@@ -34,7 +30,7 @@ void trace_all(const Scene& scene, const Visibility& vis, const std::vector<Pair
   std::vector<std::vector<TracedSegment>> per_job(jobs.size());
   Progress progress("shadow events", jobs.size());
   tbb::parallel_for(std::size_t(0), jobs.size(), [&](std::size_t k) {
-    per_job[k] = trace_events(scene, jobs[k].light, jobs[k].receiver, jobs[k].occluders, vis, opt);
+    per_job[k] = trace_events(scene, jobs[k].light, jobs[k].receiver, *jobs[k].occluders, vis, opt);
     progress.advance();
   });
   progress.done();
@@ -43,7 +39,7 @@ void trace_all(const Scene& scene, const Visibility& vis, const std::vector<Pair
     auto& dst = out.traces[std::size_t(jobs[k].receiver)];
     dst.insert(dst.end(), per_job[k].begin(), per_job[k].end());
     for (const auto& s : per_job[k]) ++out.stats.traced[int(s.kind)];
-    out.stats.eee_candidate_pairs += jobs[k].occluders.size() >= 2;
+    out.stats.eee_candidate_pairs += jobs[k].occluders->size() >= 2;
   }
   out.stats.pairs_traced = jobs.size();
 }

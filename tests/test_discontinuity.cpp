@@ -308,21 +308,6 @@ double expect_valid_partition(const Scene& scene, const Mesh& mesh, const std::s
   return thinnest;
 }
 
-/// Edges of the triangulation used by one triangle only (by vertex index, so
-/// a D0 edge, whose two sides have their own vertex copies, is one on each side).
-std::vector<std::array<int, 2>> open_edges(const Mesh& mesh) {
-  std::map<std::pair<int, int>, int> count;
-  for (const auto& t : mesh.triangles)
-    for (int k = 0; k < 3; ++k) {
-      const int a = t[std::size_t(k)], b = t[std::size_t((k + 1) % 3)];
-      ++count[{std::min(a, b), std::max(a, b)}];
-    }
-  std::vector<std::array<int, 2>> out;
-  for (const auto& [e, c] : count)
-    if (c == 1) out.push_back({e.first, e.second});
-  return out;
-}
-
 /// T-vertices: a vertex strictly inside an open edge (a) of its own
 /// polygon's triangulation (a crack inside one polygon, e.g. along a D0 edge
 /// whose two sides disagree), or (b) lying on the outline of another
@@ -336,7 +321,7 @@ std::size_t count_t_vertices(const Scene& scene, const Mesh& mesh, std::size_t* 
   for (std::size_t v = 0; v < mesh.vertex_count(); ++v)
     vertex_on_outline[v] = on_outline(scene.polygons[std::size_t(mesh.vertex_polygon[v])], mesh.positions[v], tol);
   std::size_t bad = 0, checked = 0;
-  for (const auto& e : open_edges(mesh)) {
+  for (const auto& e : test::open_edges(mesh)) {
     const int p = mesh.vertex_polygon[std::size_t(e[0])];
     const Vec3& a = mesh.positions[std::size_t(e[0])];
     const Vec3& b = mesh.positions[std::size_t(e[1])];

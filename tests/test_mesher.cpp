@@ -43,26 +43,12 @@ void expect_valid_partition(const Scene& scene, const Mesh& mesh) {
     EXPECT_NEAR(area[p], scene.polygons[p].area, scene.polygons[p].area * 1e-9) << "polygon " << p;
 }
 
-/// Boundary edges of each polygon's triangulation (used by one triangle).
-std::vector<std::array<int, 2>> boundary_edges(const Mesh& mesh) {
-  std::map<std::pair<int, int>, int> count;
-  for (const auto& t : mesh.triangles)
-    for (int k = 0; k < 3; ++k) {
-      const int a = t[std::size_t(k)], b = t[std::size_t((k + 1) % 3)];
-      ++count[{std::min(a, b), std::max(a, b)}];
-    }
-  std::vector<std::array<int, 2>> out;
-  for (const auto& [e, c] : count)
-    if (c == 1) out.push_back({e.first, e.second});
-  return out;
-}
-
 /// No T-vertex: no mesh vertex (of any polygon) lies strictly inside a
 /// boundary edge of another polygon's triangulation.
 std::size_t count_t_vertices(const Scene& scene, const Mesh& mesh) {
   const double tol = scene.size() * 1e-9;
   std::size_t bad = 0;
-  for (const auto& e : boundary_edges(mesh)) {
+  for (const auto& e : test::open_edges(mesh)) {
     const Vec3& a = mesh.positions[std::size_t(e[0])];
     const Vec3& b = mesh.positions[std::size_t(e[1])];
     for (std::size_t v = 0; v < mesh.vertex_count(); ++v) {

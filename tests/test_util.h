@@ -12,6 +12,10 @@
 #include <string>
 #include <vector>
 
+#include <array>
+#include <map>
+
+#include "geometry/mesh.h"
 #include "scene/scene.h"
 
 #ifndef PENUMBRA_SOURCE_DIR
@@ -89,6 +93,21 @@ class SceneBuilder {
  private:
   Scene scene_;
 };
+
+/// Edges of a triangulation used by one triangle only (by vertex index, so a
+/// D0 edge, whose two sides have their own vertex copies, is one on each side).
+inline std::vector<std::array<int, 2>> open_edges(const Mesh& mesh) {
+  std::map<std::pair<int, int>, int> count;
+  for (const auto& t : mesh.triangles)
+    for (int k = 0; k < 3; ++k) {
+      const int a = t[std::size_t(k)], b = t[std::size_t((k + 1) % 3)];
+      ++count[{std::min(a, b), std::max(a, b)}];
+    }
+  std::vector<std::array<int, 2>> out;
+  for (const auto& [e, c] : count)
+    if (c == 1) out.push_back({e.first, e.second});
+  return out;
+}
 
 struct RunResult {
   int exit_code = -1;

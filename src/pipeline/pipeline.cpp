@@ -27,18 +27,7 @@ LitScene run_mesh_stage(const std::string& scene_path, const MeshCommandOptions&
 namespace {
 
 void copy_stats(const DiscontinuityMesh& dm, LitScene& lit) {
-  auto& d = lit.discontinuities;
-  for (int k = 0; k < 3; ++k) {
-    d.traced[k] = dm.stats.traced[k];
-    d.arrangement_edges[k] = dm.stats.arrangement_edges[k];
-  }
-  d.arrangement_vertices = dm.stats.arrangement_vertices;
-  d.arrangement_faces = dm.stats.arrangement_faces;
-  d.pairs_traced = dm.stats.pairs_traced;
-  d.eee_candidate_pairs = dm.stats.eee_candidate_pairs;
-  d.events_s = dm.stats.events_s;
-  d.arrangement_s = dm.stats.arrangement_s;
-  d.triangulation_s = dm.stats.triangulation_s;
+  lit.discontinuities = dm.stats;
   lit.boundary_edges.assign(dm.edges.size(), {});
   lit.boundary_edge_kinds.assign(dm.edges.size(), {});
   for (std::size_t p = 0; p < dm.edges.size(); ++p)
@@ -46,20 +35,6 @@ void copy_stats(const DiscontinuityMesh& dm, LitScene& lit) {
       lit.boundary_edges[p].push_back({e.a, e.b});
       lit.boundary_edge_kinds[p].push_back(e.kind);
     }
-}
-
-/// The candidate occluders of every partial (light, receiver) pair, for the
-/// exact direct light: light-major, `n` receivers per light.
-std::vector<std::vector<int>> pair_occluders(const Scene& s, const PairTable& pairs) {
-  const std::size_t n = s.polygons.size();
-  std::vector<std::vector<int>> occ(s.lights.size() * n);
-  tbb::parallel_for(std::size_t(0), occ.size(), [&](std::size_t k) {
-    const int l = s.lights[k / n], r = int(k % n);
-    if (pairs(l, r) != PairClass::partial) return;
-    if (const auto* known = pairs.occluders(l, r)) occ[k] = *known;
-    else classify_pair(s, l, r, &occ[k]);
-  });
-  return occ;
 }
 
 /// One pass of a-posteriori refinement (Cohen et al. 1986's adaptive
@@ -99,20 +74,20 @@ std::size_t add_adaptive_points(const Scene& s, const Mesh& mesh, const Visibili
 
 /// A partial (light, receiver) pair whose every mesh vertex sees none of the
 /// light is reported as umbra: the receiver is wholly in its shadow.
-void count_umbra_pairs(const Scene& s, const Mesh& mesh, const std::vector<std::vector<int>>& occluders,
-                       PairTable::Counts& counts) {
+void count_umbra_pairs(const Scene& s, const Mesh& mesh, const PairTable& pairs, PairTable::Counts& counts) {
   const std::size_t n = s.polygons.size();
   std::vector<std::vector<std::size_t>> vertices(n);
   for (std::size_t v = 0; v < mesh.vertex_count(); ++v) vertices[std::size_t(mesh.vertex_polygon[v])].push_back(v);
-  std::vector<std::uint8_t> umbra(occluders.size(), 0);
-  tbb::parallel_for(std::size_t(0), occluders.size(), [&](std::size_t k) {
-    if (occluders[k].empty()) return;
+  std::vector<std::uint8_t> umbra(s.lights.size() * n, 0);
+  tbb::parallel_for(std::size_t(0), umbra.size(), [&](std::size_t k) {
     const int l = s.lights[k / n], r = int(k % n);
+    if (pairs(l, r) != PairClass::partial) return;
+    const std::vector<int>& occluders = *pairs.occluders(l, r);
     const Vec3& nrm = s.polygons[std::size_t(r)].normal;
     bool hidden = !vertices[std::size_t(r)].empty();
     for (std::size_t v : vertices[std::size_t(r)]) {
       const Vec3 p = mesh.positions[v] + mesh.side_of(v) * (1e-7 * s.size());
-      if (visible_light_factor(s, p, nrm, l, occluders[k]).visibility_class != 0) { hidden = false; break; }
+      if (visible_light_factor(s, p, nrm, l, occluders).visibility_class != 0) { hidden = false; break; }
     }
     umbra[k] = hidden;
   });
@@ -135,16 +110,10 @@ LitScene run_mesh_stage(Scene scene, const MeshCommandOptions& options) {
   lit.pairs = pairs.light_pair_counts();
 
   DirectOptions dopt = options.direct;
-  std::vector<std::vector<int>> occluders;
   lit.direct_method = options.direct_method == DirectMethod::exact ? "exact" : "sampled";
   if (options.direct_method == DirectMethod::exact) {
-    occluders = pair_occluders(s, pairs);
-    const std::size_t n = s.polygons.size();
-    std::vector<int> light_index(n, -1);
-    for (std::size_t k = 0; k < s.lights.size(); ++k) light_index[std::size_t(s.lights[k])] = int(k);
-    dopt.partial_factor = [&, n, light_index](const Vec3& p, const Vec3& nrm, int l, int r) {
-      const auto& occ = occluders[std::size_t(light_index[std::size_t(l)]) * n + std::size_t(r)];
-      return visible_light_factor(s, p, nrm, l, occ).factor;
+    dopt.partial_factor = [&](const Vec3& p, const Vec3& nrm, int l, int r) {
+      return visible_light_factor(s, p, nrm, l, *pairs.occluders(l, r)).factor;
     };
   }
 
@@ -173,7 +142,7 @@ LitScene run_mesh_stage(Scene scene, const MeshCommandOptions& options) {
 
   t.reset();
   const auto direct = direct_irradiance(s, lit.mesh, *bvh, pairs, dopt);
-  if (options.direct_method == DirectMethod::exact) count_umbra_pairs(s, lit.mesh, occluders, lit.pairs);
+  if (options.direct_method == DirectMethod::exact) count_umbra_pairs(s, lit.mesh, pairs, lit.pairs);
   lit.timings.direct = t.seconds();
 
   t.reset();

@@ -11,6 +11,7 @@
 
 #include "geometry/mesh.h"
 #include "io/image.h"
+#include "meshing/mesher.h"
 #include "radiosity/shaft.h"
 #include "radiosity/solver.h"
 #include "scene/camera.h"
@@ -41,14 +42,6 @@ struct MeshCommandOptions {
   double adaptive_tolerance = 0.005;
 };
 
-/// Counters of the discontinuity mesher, for the report and --stats.
-struct DiscontinuityCounts {
-  std::size_t traced[3] = {0, 0, 0};
-  std::size_t arrangement_edges[3] = {0, 0, 0};
-  std::size_t arrangement_vertices = 0, arrangement_faces = 0, pairs_traced = 0, eee_candidate_pairs = 0;
-  double events_s = 0, arrangement_s = 0, triangulation_s = 0;
-};
-
 struct Timings {
   double load = 0, mesh = 0, direct = 0, solve = 0, render = 0, total = 0;
 };
@@ -66,7 +59,7 @@ struct LitScene {
   std::string direct_method;
   int adaptive_passes_run = 0;
   std::size_t adaptive_points = 0;
-  DiscontinuityCounts discontinuities;
+  DiscontinuityStats discontinuities;  // zero for the uniform mesher
   /// Per polygon: the constrained interior mesh edges (shadow boundaries).
   std::vector<std::vector<std::array<Vec3, 2>>> boundary_edges;
   std::vector<std::vector<std::uint8_t>> boundary_edge_kinds;

@@ -52,8 +52,9 @@ class PairTable {
   /// "partial" when they do not face away (rays are then always cast).
   explicit PairTable(const Scene& scene, std::size_t max_polygons = 128);
   PairClass operator()(int source, int receiver) const;
-  /// The polygons that may block a partial pair; null when not known (pairs
-  /// beyond the table's size), in which case anything may block it.
+  /// The polygons that may block a partial pair; null when not known (a
+  /// non-light source beyond the table's size), in which case anything may
+  /// block it. Never null for a light: light rows are always computed.
   const std::vector<int>* occluders(int source, int receiver) const;
   struct Counts {
     std::size_t total = 0, culled = 0, unoccluded = 0, partial = 0, umbra = 0;
