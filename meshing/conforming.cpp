@@ -114,6 +114,7 @@ std::vector<int> ConformingBoundary::add_point(const Vec3& x) {
                                    [&](const Vec3& q) { return distance(q, x) <= tol_; });
     if (known) continue;
     edge.points.push_back(x);
+    ++added_points_;
     touched.push_back(edge.polygon);
   }
   std::sort(touched.begin(), touched.end());
@@ -150,12 +151,6 @@ std::vector<Vec3> ConformingBoundary::boundary(int polygon) const {
     loop.insert(loop.end(), stops.begin(), stops.end() - 1);  // the end starts the next edge
   }
   return loop;
-}
-
-std::size_t ConformingBoundary::shared_point_count() const {
-  std::size_t n = 0;
-  for (const Edge& e : edges_) n += e.points.size();
-  return n;
 }
 
 }  // namespace penumbra

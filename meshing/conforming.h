@@ -40,8 +40,9 @@ class ConformingBoundary {
   /// The welded corner positions of a polygon.
   const std::vector<Vec3>& corners(int polygon) const { return corners_[std::size_t(polygon)]; }
 
-  /// Number of break points that come from another polygon or a later addition.
-  std::size_t shared_point_count() const;
+  /// Number of break points that come from another polygon or a later
+  /// addition (not from subdivision), counted once per edge they lie on.
+  std::size_t shared_point_count() const { return added_points_; }
 
  private:
   struct Edge {
@@ -56,6 +57,7 @@ class ConformingBoundary {
   Vec3 weld(const Vec3& p);
 
   double tol_;
+  std::size_t added_points_ = 0;
   double cell_;
   Vec3 origin_;
   std::vector<std::vector<Vec3>> corners_;
