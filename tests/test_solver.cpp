@@ -1,6 +1,6 @@
 // The radiosity solve against closed-form answers: the furnace (a closed box
 // of uniform emission and reflectance reaches B = E / (1 - rho) everywhere),
-// energy balance, bounce counting, and agreement of the two solvers.
+// energy balance, bounce counting, and agreement of the solvers.
 #include <gtest/gtest.h>
 
 #include <tbb/global_control.h>
@@ -28,6 +28,15 @@ MeshCommandOptions options(double max_edge, double tol = 1e-6) {
   return o;
 }
 
+std::string solver_name(SolverMethod m) {
+  switch (m) {
+    case SolverMethod::hierarchical: return "hierarchical";
+    case SolverMethod::shooting: return "shooting";
+    case SolverMethod::gathering: return "gathering";
+  }
+  return "unknown";
+}
+
 class Furnace : public ::testing::TestWithParam<std::tuple<float, SolverMethod>> {};
 
 TEST_P(Furnace, ClosedBoxReachesEOverOneMinusRho) {
@@ -48,8 +57,13 @@ TEST_P(Furnace, ClosedBoxReachesEOverOneMinusRho) {
 
 INSTANTIATE_TEST_SUITE_P(Reflectances, Furnace,
                          ::testing::Combine(::testing::Values(0.3f, 0.5f, 0.8f),
-                                            ::testing::Values(SolverMethod::shooting,
-                                                              SolverMethod::gathering)));
+                                            ::testing::Values(SolverMethod::hierarchical,
+                                                              SolverMethod::shooting,
+                                                              SolverMethod::gathering)),
+                         [](const auto& info) {
+                           return solver_name(std::get<1>(info.param)) + "_rho" +
+                                  std::to_string(int(std::get<0>(info.param) * 10));
+                         });
 
 TEST(Solver, ZeroBouncesIsEmissionPlusDirect) {
   // Furnace box with no bounces: B = E + rho * E (the direct light of the
@@ -61,11 +75,14 @@ TEST(Solver, ZeroBouncesIsEmissionPlusDirect) {
   EXPECT_EQ(lit.solve.iterations, 0);
 }
 
-TEST(Solver, EachBounceAddsTheNextTermOfTheSeries) {
+class Bounces : public ::testing::TestWithParam<SolverMethod> {};
+
+TEST_P(Bounces, EachBounceAddsTheNextTermOfTheSeries) {
   // In the furnace, bounce k adds rho^(k+1) E: B_N = E (1 + rho + ... + rho^(N+1)).
   for (int n : {1, 2, 5}) {
     MeshCommandOptions o = options(0.25);
     o.solver.bounces = n;
+    o.solver.method = GetParam();
     const LitScene lit = run_mesh_stage(furnace_box(0.5f, float(1.0 / kPi)), o);
     double expect = 0;
     for (int k = 0; k <= n + 1; ++k) expect += std::pow(0.5, k);
@@ -73,10 +90,18 @@ TEST(Solver, EachBounceAddsTheNextTermOfTheSeries) {
   }
 }
 
-TEST(Solver, CornellBoxEnergyBalance) {
+INSTANTIATE_TEST_SUITE_P(Solvers, Bounces,
+                         ::testing::Values(SolverMethod::hierarchical, SolverMethod::shooting),
+                         [](const auto& info) { return solver_name(info.param); });
+
+class EnergyBalance : public ::testing::TestWithParam<SolverMethod> {};
+
+TEST_P(EnergyBalance, CornellBoxEmittedIsAbsorbedOrEscapes) {
   // Open box: emitted = absorbed + escaped, up to the discretisation error of
   // point collocation (reciprocity holds only approximately).
-  const LitScene lit = run_mesh_stage(test::source_path("scenes/cornell_box.obj"), options(50, 1e-4));
+  MeshCommandOptions o = options(50, 1e-4);
+  o.solver.method = GetParam();
+  const LitScene lit = run_mesh_stage(test::source_path("scenes/cornell_box.obj"), o);
   const RgbD& e = lit.solve.emitted;
   const RgbD sum = lit.solve.absorbed + lit.solve.escaped;
   for (int c = 0; c < 3; ++c) EXPECT_NEAR(sum[c], e[c], 0.02 * e[c]) << "channel " << c;
@@ -84,8 +109,63 @@ TEST(Solver, CornellBoxEnergyBalance) {
   EXPECT_LT(lit.solve.residual, 1e-4);
 }
 
+INSTANTIATE_TEST_SUITE_P(Solvers, EnergyBalance,
+                         ::testing::Values(SolverMethod::hierarchical, SolverMethod::shooting),
+                         [](const auto& info) { return solver_name(info.param); });
+
+/// Area-weighted mean radiosity of each polygon.
+std::vector<double> polygon_means(const Mesh& m, std::size_t polygons) {
+  std::vector<double> sum(polygons, 0.0), area(polygons, 0.0);
+  for (std::size_t t = 0; t < m.triangle_count(); ++t) {
+    const auto& f = m.triangles[t];
+    const double a = m.triangle_area(t);
+    double b = 0;
+    for (int v : f) b += double(m.radiosity[std::size_t(v)].mean()) / 3.0;
+    sum[std::size_t(m.triangle_polygon[t])] += a * b;
+    area[std::size_t(m.triangle_polygon[t])] += a;
+  }
+  for (std::size_t p = 0; p < polygons; ++p) sum[p] /= area[p];
+  return sum;
+}
+
+TEST(Solver, HierarchicalAgreesWithShootingAndConvergesWithEpsilon) {
+  // The dense progressive solve is the independent answer here (on 40 mm
+  // elements it agrees with the path tracer to 0.3 % over the image; 60 mm
+  // keeps this test quick).
+  // Hierarchical radiosity must approach it as its link epsilon falls, each
+  // polygon's mean within a few per cent, at a fraction of the links.
+  const auto path = test::source_path("scenes/cornell_box.obj");
+  MeshCommandOptions shoot = options(60, 1e-4);
+  shoot.solver.method = SolverMethod::shooting;
+  const LitScene ref = run_mesh_stage(path, shoot);
+  const std::size_t np = ref.scene.polygons.size();
+  const auto want = polygon_means(ref.mesh, np);
+  double previous = HUGE_VAL;
+  for (double eps : {5e-5, 5e-6}) {
+    MeshCommandOptions o = options(60, 1e-4);
+    o.solver.link_epsilon = eps;
+    const LitScene h = run_mesh_stage(path, o);
+    EXPECT_EQ(h.solve.method, "hierarchical");
+    const auto got = polygon_means(h.mesh, np);
+    double worst = 0, total = 0;
+    for (std::size_t p = 0; p < np; ++p) {
+      worst = std::max(worst, std::abs(got[p] - want[p]) / want[p]);
+      total += std::abs(got[p] - want[p]) / want[p] / double(np);
+    }
+    std::printf("link epsilon %.0e: %zu links, mean polygon error %.2f %%, worst %.2f %%\n", eps,
+                h.solve.links, 100 * total, 100 * worst);
+    EXPECT_LT(worst, 0.12) << "epsilon " << eps;
+    EXPECT_LT(total, previous) << "epsilon " << eps;
+    previous = total;
+    // Far fewer links than the dense solve's element pairs.
+    EXPECT_LT(double(h.solve.links), 0.05 * double(ref.solve.elements) * double(ref.solve.elements));
+  }
+  EXPECT_LT(previous, 0.04);
+}
+
 TEST(Solver, ShootingAndGatheringAgree) {
   MeshCommandOptions shoot = options(80, 1e-6), gather = options(80, 1e-6);
+  shoot.solver.method = SolverMethod::shooting;
   gather.solver.method = SolverMethod::gathering;
   const auto path = test::source_path("scenes/cornell_box.obj");
   const LitScene a = run_mesh_stage(path, shoot), b = run_mesh_stage(path, gather);

@@ -30,7 +30,7 @@ struct MeshCli {
   std::string direct = "exact";
   bool no_trim = false;
   bool stats = false;
-  std::string solver = "shooting";
+  std::string solver = "hierarchical";
   MeshCommandOptions opt;
   std::string report;
 };
@@ -61,8 +61,12 @@ void add_mesh_options(CLI::App& app, MeshCli& m) {
       ->check(CLI::NonNegativeNumber);
   app.add_option("--tolerance", m.opt.solver.tolerance, "stop at this relative unshot energy")
       ->check(CLI::Range(1e-12, 1.0));
-  app.add_option("--solver", m.solver, "shooting (progressive refinement) or gathering (Gauss-Seidel)")
-      ->check(CLI::IsMember({"shooting", "gathering"}));
+  app.add_option("--solver", m.solver,
+                 "hierarchical (HSA91 links), shooting (progressive refinement) or gathering (Gauss-Seidel)")
+      ->check(CLI::IsMember({"hierarchical", "shooting", "gathering"}));
+  app.add_option("--link-epsilon", m.opt.solver.link_epsilon,
+                 "hierarchical: refine links carrying more than this fraction of the reflected power")
+      ->check(CLI::Range(1e-12, 1.0));
   app.add_option("--light-samples", m.opt.direct.light_samples,
                  "shadow rays per vertex and light where it may be occluded")
       ->check(CLI::Range(1, 1 << 20));
@@ -74,7 +78,9 @@ void add_mesh_options(CLI::App& app, MeshCli& m) {
 
 MeshCommandOptions finish(MeshCli& m) {
   m.opt.mesh = m.mesh == "uniform" ? MeshMethod::uniform : MeshMethod::discontinuity;
-  m.opt.solver.method = m.solver == "gathering" ? SolverMethod::gathering : SolverMethod::shooting;
+  m.opt.solver.method = m.solver == "gathering"   ? SolverMethod::gathering
+                        : m.solver == "shooting"  ? SolverMethod::shooting
+                                                  : SolverMethod::hierarchical;
   m.opt.direct_method = m.direct == "sampled" ? DirectMethod::sampled : DirectMethod::exact;
   m.opt.trim_events = !m.no_trim;
   return m.opt;

@@ -146,7 +146,15 @@ LitScene run_mesh_stage(Scene scene, const MeshCommandOptions& options) {
   lit.timings.direct = t.seconds();
 
   t.reset();
-  lit.solve = solve_radiosity(s, lit.mesh, *bvh, pairs, direct, options.solver);
+  if (options.solver.method == SolverMethod::hierarchical) {
+    SolverOptions so = options.solver;
+    // Indirect light is smooth: elements need not be finer than half the
+    // display mesh's (the vertices gather point-wise anyway).
+    if (so.min_element_edge <= 0) so.min_element_edge = 0.5 * lit.max_edge;
+    lit.solve = solve_hierarchical(s, lit.mesh, *bvh, pairs, direct, so);
+  } else {
+    lit.solve = solve_radiosity(s, lit.mesh, *bvh, pairs, direct, options.solver);
+  }
   lit.timings.solve = t.seconds();
   lit.rays = bvh->rays_cast();  // trimming, direct light and solve
   lit.timings.total = total.seconds();

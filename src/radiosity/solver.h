@@ -37,10 +37,10 @@ RgbD direct_at(const Scene& scene, const Vec3& p, int receiver, const Visibility
 std::vector<RgbD> direct_irradiance(const Scene& scene, const Mesh& mesh, const Visibility& vis,
                                     const PairTable& pairs, const DirectOptions& options);
 
-enum class SolverMethod { shooting, gathering };
+enum class SolverMethod { shooting, gathering, hierarchical };
 
 struct SolverOptions {
-  SolverMethod method = SolverMethod::shooting;
+  SolverMethod method = SolverMethod::hierarchical;
   /// Stop when unshot (shooting) or the last sweep's change (gathering), as
   /// power, falls below this fraction of the emitted power.
   double tolerance = 1e-3;
@@ -53,6 +53,15 @@ struct SolverOptions {
   std::size_t max_matrix_bytes = std::size_t(1) << 30;
   /// Add the ambient term of Cohen et al. 1988 for the unshot remainder.
   bool ambient = true;
+  /// Hierarchical radiosity: a link is refined while the power it carries
+  /// exceeds this fraction of all power reflected from direct light.
+  double link_epsilon = 5e-6;
+  /// Hierarchical radiosity: elements stop splitting below this edge length
+  /// (scene units; <= 0: a 64th of the scene's size).
+  double min_element_edge = 0;
+  /// Hierarchical radiosity: refine-and-solve rounds (HSA91's BF refinement
+  /// uses the latest radiosities).
+  int refine_rounds = 2;
 };
 
 struct SolveResult {
@@ -65,6 +74,8 @@ struct SolveResult {
   std::uint64_t rays = 0;  // shadow rays cast by the solve
   std::size_t elements = 0;
   bool matrix_stored = false;
+  std::size_t links = 0;  // hierarchical: links of the final hierarchy
+  std::size_t nodes = 0;  // hierarchical: elements of every level
 };
 
 /// Solves for radiosity on the mesh's triangles (constant elements, point
@@ -75,5 +86,19 @@ struct SolveResult {
 SolveResult solve_radiosity(const Scene& scene, Mesh& mesh, const Visibility& vis,
                             const PairTable& pairs, const std::vector<RgbD>& direct_vertex,
                             const SolverOptions& options);
+
+/// Hierarchical radiosity (Hanrahan, Salzman & Aupperle 1991) for the
+/// indirect light: a bisection tree over each polygon's triangles, links
+/// refined by the power they carry (BF refinement) with visibility from
+/// shadow rays, Jacobi gathering with push-pull. The display vertices of
+/// `mesh` (which need not match the hierarchy) gather from the links of the
+/// element they lie in and its ancestors with exact point factors, so corners
+/// and contact regions get the point-wise indirect light, not an element
+/// average. Direct light stays exact at the vertices (`direct_vertex`); what
+/// each element reflects is the integral of its linear interpolation over
+/// the display mesh, whose edges follow the shadow boundaries.
+SolveResult solve_hierarchical(const Scene& scene, Mesh& mesh, const Visibility& vis,
+                               const PairTable& pairs, const std::vector<RgbD>& direct_vertex,
+                               const SolverOptions& options);
 
 }  // namespace penumbra
