@@ -4,6 +4,8 @@
 
 #include <tbb/global_control.h>
 
+#include "meshing/discontinuity.h"
+#include "meshing/events_internal.h"
 #include "meshing/mesher.h"
 #include "pipeline/pipeline.h"
 #include "radiosity/form_factor.h"
@@ -58,6 +60,124 @@ void BM_ShadowRays(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * std::int64_t(segs.size()));
 }
 BENCHMARK(BM_ShadowRays)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+/// Exact visible part of the Cornell light seen from floor points, through
+/// the blocks (backprojection: projection, polygon difference, contour
+/// factor of what is left).
+void BM_VisiblePartOfLight(benchmark::State& state) {
+  const Scene& scene = cornell();
+  const PairTable pairs(scene);
+  const int light = scene.lights[0];
+  const std::vector<int>* occ = pairs.occluders(light, 0);  // the floor
+  std::vector<int> occluders = occ ? *occ : std::vector<int>{};
+  Rng rng(3);
+  std::vector<Vec3> pts(1024);
+  for (auto& p : pts) p = {rng.uniform() * 550, 0, rng.uniform() * 559};
+  std::size_t i = 0;
+  for (auto _ : state)
+    benchmark::DoNotOptimize(visible_light_factor(scene, pts[i++ & 1023], {0, 1, 0}, light, occluders).factor);
+  state.SetItemsProcessed(state.iterations());
+  state.counters["occluders"] = double(occluders.size());
+}
+BENCHMARK(BM_VisiblePartOfLight)->Unit(benchmark::kMicrosecond);
+
+/// A VE wedge (light vertex x occluder edge) traced onto a receiver: the
+/// wedge plane, its region, and the clipped trace.
+void BM_WedgePlaneTrace(benchmark::State& state) {
+  const std::vector<Vec3> floor{{0, 0, 0}, {0, 0, 10}, {10, 0, 10}, {10, 0, 0}};
+  const events::ReceiverClip clip(floor, 1e-9);
+  Rng rng(4);
+  struct Wedge { Vec3 v, a, b; };
+  std::vector<Wedge> w(256);
+  for (auto& x : w)
+    x = {{4 + rng.uniform() * 2, 8, 4 + rng.uniform() * 2},
+         {2 + rng.uniform() * 2, 4, 2 + rng.uniform() * 6},
+         {6 + rng.uniform() * 2, 4, 2 + rng.uniform() * 6}};
+  std::size_t i = 0, pieces = 0;
+  for (auto _ : state) {
+    const Wedge& x = w[i++ & 255];
+    Vec3 n;
+    if (!events::wedge_normal(x.v, x.a, x.b, 1e-12, n)) continue;
+    const auto region = events::ve_region(x.v, x.a, x.b, n);
+    pieces += clip.trace_plane(n, x.v, region).size();
+  }
+  benchmark::DoNotOptimize(pieces);
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_WedgePlaneTrace);
+
+/// Events, arrangements and constrained triangulations of every receiver of
+/// the Cornell box (per-stage seconds as counters, per shadowed receiver).
+void BM_DiscontinuityMeshCornell(benchmark::State& state) {
+  const Scene& scene = cornell();
+  const auto bvh = build_scene_visibility(scene);
+  const PairTable pairs(scene);
+  MeshingOptions opt;
+  opt.max_edge = double(state.range(0));
+  DiscontinuityStats st;
+  std::size_t tris = 0;
+  for (auto _ : state) {
+    DiscontinuityMesh dm = mesh_discontinuity(scene, *bvh, pairs, opt, {});
+    st = dm.stats;
+    tris = dm.mesh.triangle_count();
+  }
+  std::size_t receivers = 0;
+  for (std::size_t r = 0; r < scene.polygons.size(); ++r)
+    for (int l : scene.lights) receivers += pairs(l, int(r)) == PairClass::partial;
+  const double per = receivers > 0 ? 1e3 / double(receivers) : 0;
+  state.counters["events_ms_per_receiver"] = st.events_s * per;
+  state.counters["arrangement_ms_per_receiver"] = st.arrangement_s * per;
+  state.counters["triangulation_ms_per_receiver"] = st.triangulation_s * per;
+  state.counters["shadowed_receivers"] = double(receivers);
+  state.counters["triangles"] = double(tris);
+}
+BENCHMARK(BM_DiscontinuityMeshCornell)->Arg(80)->Arg(40)->Unit(benchmark::kMillisecond);
+
+/// The solve alone on a fixed Cornell mesh: hierarchical with 1 and 2
+/// bounces (their difference is one Jacobi sweep plus nothing else: links
+/// are refined the same way) and converged; shooting converged for scale.
+void BM_SolveCornell(benchmark::State& state) {
+  const Scene& scene = cornell();
+  const auto bvh = build_scene_visibility(scene);
+  const PairTable pairs(scene);
+  MeshingOptions mo;
+  mo.max_edge = 60;
+  static const Mesh base = mesh_discontinuity(scene, *bvh, pairs, mo, {}).mesh;
+  DirectOptions dopt;
+  dopt.partial_factor = [&](const Vec3& p, const Vec3& n, int l, int r) {
+    return visible_light_factor(scene, p, n, l, *pairs.occluders(l, r)).factor;
+  };
+  static const std::vector<RgbD> direct = direct_irradiance(scene, base, *bvh, pairs, dopt);
+  SolverOptions so;
+  so.method = state.range(0) == 0 ? SolverMethod::hierarchical : SolverMethod::shooting;
+  so.bounces = int(state.range(1));
+  so.min_element_edge = 30;
+  SolveResult r;
+  for (auto _ : state) {
+    Mesh m = base;
+    r = so.method == SolverMethod::hierarchical ? solve_hierarchical(scene, m, *bvh, pairs, direct, so)
+                                                : solve_radiosity(scene, m, *bvh, pairs, direct, so);
+  }
+  state.counters["iterations"] = r.iterations;
+  state.counters["links"] = double(r.links);
+  state.counters["elements"] = double(r.elements);
+  state.SetLabel(r.method);
+}
+BENCHMARK(BM_SolveCornell)
+    ->Args({0, 1})->Args({0, 2})->Args({0, -1})->Args({1, -1})
+    ->UseRealTime()->Unit(benchmark::kMillisecond)->Iterations(1);
+
+/// The README's main job without file output: load, mesh, direct, solve and
+/// a 512x512 render at 4 spp.
+void BM_CornellFullPipeline(benchmark::State& state) {
+  const std::string path = std::string(PENUMBRA_SOURCE_DIR) + "/scenes/cornell_box.obj";
+  const CameraSpec cam = load_camera(std::string(PENUMBRA_SOURCE_DIR) + "/scenes/cornell_box.camera.json");
+  for (auto _ : state) {
+    const LitScene lit = run_mesh_stage(path, {});
+    benchmark::DoNotOptimize(render_lit_mesh(lit.mesh, cam, 4).pixels.data());
+  }
+}
+BENCHMARK(BM_CornellFullPipeline)->UseRealTime()->Unit(benchmark::kSecond)->Iterations(3);
 
 void BM_UniformMeshCornell(benchmark::State& state) {
   MeshingOptions opt;
