@@ -556,16 +556,6 @@ SolveResult solve_hierarchical(const Scene& scene, Mesh& mesh, const Visibility&
   tbb::parallel_for(std::size_t(0), h.roots.size(), [&](std::size_t r) { init_node(c, *h.roots[r]); });
   const double stop = opt.tolerance * std::max(emitted_power, 1e-300);
 
-  // Root pairs that exchange energy at all.
-  std::vector<std::pair<std::size_t, std::size_t>> root_pairs;
-  for (std::size_t i = 0; i < h.roots.size(); ++i)
-    for (std::size_t j = 0; j < h.roots.size(); ++j) {
-      const int pi = h.roots[i]->polygon, pj = h.roots[j]->polygon;
-      if (pi == pj) continue;
-      const PairClass cls = pairs(pj, pi);
-      if (cls != PairClass::culled && cls != PairClass::umbra) root_pairs.emplace_back(i, j);
-    }
-
   double residual = 0;
   int sweeps_total = 0;
   const int rounds = opt.bounces == 0 ? 0 : std::max(1, opt.refine_rounds);
@@ -577,11 +567,12 @@ SolveResult solve_hierarchical(const Scene& scene, Mesh& mesh, const Visibility&
     Progress progress(fmt::format("hierarchical links (round {})", round + 1), h.roots.size());
     // Each task owns one receiver root and the links of its subtree.
     tbb::parallel_for(std::size_t(0), h.roots.size(), [&](std::size_t i) {
-      for (auto it = std::lower_bound(root_pairs.begin(), root_pairs.end(), std::make_pair(i, std::size_t(0)));
-           it != root_pairs.end() && it->first == i; ++it) {
-        Node& p = *h.roots[i];
-        Node& q = *h.roots[it->second];
-        refine(c, p, q, pairs(q.polygon, p.polygon));
+      Node& p = *h.roots[i];
+      for (std::size_t j = 0; j < h.roots.size(); ++j) {
+        Node& q = *h.roots[j];
+        if (q.polygon == p.polygon) continue;
+        const PairClass cls = pairs(q.polygon, p.polygon);
+        if (cls != PairClass::culled && cls != PairClass::umbra) refine(c, p, q, cls);
       }
       progress.advance();
     });
