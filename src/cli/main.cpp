@@ -10,6 +10,7 @@
 
 #include "io/image.h"
 #include "io/ply.h"
+#include "pipeline/evaluate.h"
 #include "pipeline/pipeline.h"
 #include "render/path_tracer.h"
 #include "scene/obj_loader.h"
@@ -49,7 +50,7 @@ void add_mesh_options(CLI::App& app, MeshCli& m) {
       ->check(CLI::IsMember({"exact", "sampled"}));
   app.add_flag("--no-trim", m.no_trim, "keep critical surfaces untrimmed by visibility");
   app.add_option("--adaptive", m.opt.adaptive_passes,
-                 "passes of error-driven refinement of the discontinuity mesh (0: none)")
+                 "passes of error-driven refinement of the discontinuity mesh (default 2; 0: none)")
       ->check(CLI::Range(0, 16));
   app.add_option("--adaptive-tolerance", m.opt.adaptive_tolerance,
                  "refine where interpolation misses exact direct light by this fraction of the receiver's peak")
@@ -217,7 +218,12 @@ int cmd_reference(const std::string& input, const std::string& out, const Render
   return 0;
 }
 
-int cmd_compare(const std::string& a, const std::string& b) {
+struct CompareCli {
+  std::string diff;
+  double diff_scale = 0.1;
+};
+
+int cmd_compare(const std::string& a, const std::string& b, const CompareCli& c) {
   const Image ia = read_exr(a), ib = read_exr(b);
   if (ia.width != ib.width || ia.height != ib.height)
     throw InputError(a, 0, fmt::format("is {}x{} but {} is {}x{}", ia.width, ia.height, b, ib.width, ib.height));
@@ -230,6 +236,29 @@ int cmd_compare(const std::string& a, const std::string& b) {
   std::printf("mean_relative_error_8x8_blocks %.6f\n",
               mean_relative_error(downsample(ia, 8), downsample(ib, 8)));
   std::printf("mean_ratio %.6f\n", sb > 0 ? sa / sb : 0.0);
+  if (!c.diff.empty()) {
+    write_png(c.diff, relative_difference_image(ia, ib, c.diff_scale), 1.0);
+    log_info("wrote {} (red: {} brighter, blue: darker; full at {:g} relative, yellow/cyan beyond)", c.diff, a,
+             c.diff_scale);
+  }
+  return 0;
+}
+
+// `penumbra error`: the lit mesh's reconstruction error against exact direct
+// light (src/pipeline/evaluate.h).
+struct ErrorCli {
+  EvaluateOptions opt;
+  std::string json;
+};
+
+int cmd_error(const std::string& scene_path, const std::string& lit_path, const ErrorCli& e) {
+  require_readable(scene_path);
+  require_readable(lit_path);
+  const Scene scene = load_obj(scene_path);
+  const Mesh lit = read_ply(lit_path);
+  const Evaluation ev = evaluate_lit_mesh(scene, lit, lit_path, e.opt);
+  if (!e.json.empty()) write_evaluation(e.json, ev, scene_path, lit_path, e.opt);
+  std::printf("%s\n", evaluation_summary(ev).c_str());
   return 0;
 }
 
@@ -285,6 +314,22 @@ int run(int argc, char** argv) {
   auto* cmp = app.add_subcommand("compare", "mean relative error of A.exr against reference B.exr");
   cmp->add_option("a", input, "A.exr")->required();
   cmp->add_option("reference", other, "B.exr")->required();
+  CompareCli compare_cli;
+  cmp->add_option("--diff", compare_cli.diff, "also write a false-colour relative-difference PNG");
+  cmp->add_option("--diff-scale", compare_cli.diff_scale, "relative difference shown at full colour (default 0.1)")
+      ->check(CLI::PositiveNumber);
+
+  ErrorCli error_cli;
+  auto* err = app.add_subcommand("error", "reconstruction error of a lit mesh against exact direct light");
+  err->add_option("scene", input, "SCENE.obj")->required();
+  err->add_option("lit", other, "LIT.ply (made from SCENE.obj, best with --bounces 0)")->required();
+  err->add_option("--points", error_cli.opt.points, "random points, spread by area over the receivers")
+      ->check(CLI::Range(1, 100000000));
+  err->add_option("--seed", error_cli.opt.seed, "random seed of the points");
+  err->add_option("--json", error_cli.json, "also write the figures as JSON");
+  err->add_flag("--direct-only", error_cli.opt.direct_only,
+                "sample only receivers some light reaches directly");
+  add_common(*err, common);
 
   try {
     app.parse(argc, argv);
@@ -300,6 +345,7 @@ int run(int argc, char** argv) {
   if (*mesh) return cmd_mesh(input, output, mesh_cli, common);
   if (*render) return cmd_render(input, output, mesh_cli, render_cli, common);
   if (*ref) return cmd_reference(input, output, render_cli, pt);
+  if (*err) return cmd_error(input, other, error_cli);
   if (*svg) {
     require_readable(input);
     MeshCommandOptions o = finish(mesh_cli);
@@ -308,7 +354,7 @@ int run(int argc, char** argv) {
     write_receiver_svg(output, lit, svg_polygon);
     return 0;
   }
-  return cmd_compare(input, other);
+  return cmd_compare(input, other, compare_cli);
 }
 
 }  // namespace

@@ -47,4 +47,12 @@ Image downsample(const Image& image, int factor);
 /// channels. The image-comparison metric used throughout (README).
 double mean_relative_error(const Image& a, const Image& reference);
 
+/// False-colour map of the per-pixel relative difference of `a` from
+/// `reference`, d = (lum(a) - lum(ref)) / max(lum(ref), 1e-3 mean lum(ref)):
+/// black where they agree, a red ramp where `a` is brighter and a blue one
+/// where it is darker, reaching full at |d| = full_scale; beyond it yellow
+/// (brighter) or cyan (darker). Linear values: write it with exposure 1.
+/// Throws RunError when the sizes differ.
+Image relative_difference_image(const Image& a, const Image& reference, double full_scale);
+
 }  // namespace penumbra

@@ -39,16 +39,21 @@ void copy_stats(const DiscontinuityMesh& dm, LitScene& lit) {
 
 /// One pass of a-posteriori refinement (Cohen et al. 1986's adaptive
 /// subdivision, on the discontinuity mesh as in Lischinski, Tampieri &
-/// Greenberg 1993): on receivers with a partial pair, a triangle whose centroid
+/// Greenberg 1993): on receivers some light reaches, a triangle whose centroid
 /// value, interpolated from its vertices, misses the exact direct light there
 /// by more than `tol` of the receiver's brightest vertex gets its centroid
 /// as a new vertex. Returns the number of points added to options.extra_points.
 std::size_t add_adaptive_points(const Scene& s, const Mesh& mesh, const Visibility& vis, const PairTable& pairs,
                                 const DirectOptions& dopt, double tol, MeshingOptions& mopt) {
   const std::size_t n = s.polygons.size();
-  std::vector<bool> shadowed(n, false);
+  // Every receiver some light reaches: shadows need it, and so does the
+  // bright patch an unoccluded light makes on a wall close to it.
+  std::vector<bool> lit(n, false);
   for (int l : s.lights)
-    for (std::size_t r = 0; r < n; ++r) shadowed[r] = shadowed[r] || pairs(l, int(r)) == PairClass::partial;
+    for (std::size_t r = 0; r < n; ++r) {
+      const PairClass c = pairs(l, int(r));
+      lit[r] = lit[r] || c == PairClass::partial || c == PairClass::unoccluded;
+    }
   const auto hv = direct_irradiance(s, mesh, vis, pairs, dopt);
   std::vector<double> peak(n, 0.0);
   for (std::size_t v = 0; v < mesh.vertex_count(); ++v)
@@ -56,7 +61,7 @@ std::size_t add_adaptive_points(const Scene& s, const Mesh& mesh, const Visibili
   std::vector<std::uint8_t> refine(mesh.triangle_count(), 0);
   tbb::parallel_for(std::size_t(0), mesh.triangle_count(), [&](std::size_t t) {
     const int p = mesh.triangle_polygon[t];
-    if (!shadowed[std::size_t(p)] || !(peak[std::size_t(p)] > 0)) return;
+    if (!lit[std::size_t(p)] || !(peak[std::size_t(p)] > 0)) return;
     const auto& f = mesh.triangles[t];
     const RgbD interp = (hv[std::size_t(f[0])] + hv[std::size_t(f[1])] + hv[std::size_t(f[2])]) / 3.0;
     const RgbD exact = direct_at(s, mesh.triangle_centroid(t), p, vis, pairs, dopt, t);

@@ -33,12 +33,13 @@ struct MeshCommandOptions {
   DirectOptions direct;
   SolverOptions solver;
   bool trim_events = true;
-  /// Adaptive refinement of the discontinuity mesh on shadowed receivers (off
-  /// by default; --adaptive N):
-  /// up to this many passes insert the centroid of every triangle whose
-  /// linear interpolation misses the exact direct light there by more than
-  /// adaptive_tolerance of the receiver's brightest vertex.
-  int adaptive_passes = 0;
+  /// Adaptive refinement of the discontinuity mesh on lit receivers
+  /// (--adaptive N, default 2; 0 turns it off): up to this many passes insert
+  /// the centroid of every triangle whose linear interpolation misses the
+  /// exact direct light there by more than adaptive_tolerance of the
+  /// receiver's brightest vertex. The traced boundaries put edges where the
+  /// light jumps or kinks; these points fill the penumbra between them.
+  int adaptive_passes = 2;
   double adaptive_tolerance = 0.005;
 };
 

@@ -41,6 +41,7 @@
 #include "geometry/mesh.h"
 #include "geometry/polygon.h"
 #include "radiosity/form_factor.h"
+#include "radiosity/seams.h"
 #include "radiosity/shaft.h"
 #include "radiosity/solver.h"
 #include "scene/scene.h"
@@ -603,31 +604,37 @@ SolveResult solve_hierarchical(const Scene& scene, Mesh& mesh, const Visibility&
 
   // Display vertices gather from their leaf's and its ancestors' links.
   const std::size_t nv = mesh.vertex_count();
-  mesh.radiosity.assign(nv, Rgb{});
+  std::vector<RgbD> indirect(nv);
   const double inside = 1e-7 * scene.size();
   tbb::parallel_for(std::size_t(0), nv, [&](std::size_t v) {
+    if (rounds == 0) return;
     const int p = mesh.vertex_polygon[v];
     const Vec3& nrm = scene.polygons[std::size_t(p)].normal;
     Vec3 x = mesh.positions[v] + mesh.side_of(v) * inside;
-    RgbD hi;
-    const Node* leaf = rounds > 0 ? locate(h, p, x, nrm) : nullptr;
+    const Node* leaf = locate(h, p, x, nrm);
+    if (!leaf) return;
     // A millionth of the way into the leaf: at a corner or on an edge of the
     // polygon the factor to each source triangle is a one-sided limit whose
     // direction depends on that triangle, and the limits need not sum to the
     // closure of a room (a furnace corner gets 0.984 instead of 1).
-    if (leaf) x = x + (leaf->centroid - x) * 1e-6;
-    if (leaf)
-      for (const Node* n = leaf; n; n = n->parent)
-        for (const Link& l : n->links) {
-          if (l.visibility == 0) continue;
-          const double f = point_front_form_factor(x, nrm, l.source->corner, c.normal(*l.source));
-          hi += l.source->reflected * (f * l.visibility);
-        }
-    const Material& m = scene.material_of(p);
-    const RgbD b = m.emitted_radiosity() + to_double(m.reflectance) * (direct_vertex[v] + hi);
+    x = x + (leaf->centroid - x) * 1e-6;
+    RgbD hi;
+    for (const Node* n = leaf; n; n = n->parent)
+      for (const Link& l : n->links) {
+        if (l.visibility == 0) continue;
+        const double f = point_front_form_factor(x, nrm, l.source->corner, c.normal(*l.source));
+        hi += l.source->reflected * (f * l.visibility);
+      }
+    indirect[v] = hi;
+  });
+  average_indirect_across_seams(scene, mesh, indirect);
+  mesh.radiosity.assign(nv, Rgb{});
+  for (std::size_t v = 0; v < nv; ++v) {
+    const Material& m = scene.material_of(mesh.vertex_polygon[v]);
+    const RgbD b = m.emitted_radiosity() + to_double(m.reflectance) * (direct_vertex[v] + indirect[v]);
     if (!b.finite()) throw RunError(fmt::format("non-finite radiosity at vertex {}", v));
     mesh.radiosity[v] = to_float(b);
-  });
+  }
 
   // Energy: what the leaves absorb; what escapes is the direct light that
   // lands nowhere plus the reflected power that no link carries.

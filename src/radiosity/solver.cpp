@@ -17,6 +17,7 @@
 
 #include "geometry/mesh.h"
 #include "radiosity/form_factor.h"
+#include "radiosity/seams.h"
 #include "radiosity/shaft.h"
 #include "scene/scene.h"
 #include "util/error.h"
@@ -261,18 +262,24 @@ void solve_bounces(const Elements& e, const FactorMatrix& fm, int bounces, State
 }
 
 /// Cohen et al. 1988's ambient term: the unshot power spread evenly, with the
-/// geometric series of its interreflection at the mean reflectance.
-RgbD ambient_irradiance(const Elements& e, const State& s) {
+/// geometric series of its interreflection at the mean reflectance. Cohen's
+/// term assumes a closed room; in an open scene only the fraction `closure`
+/// of what leaves a surface lands on another (the area-weighted mean row sum
+/// of the factors), so both the first landing and every further bounce are
+/// scaled by it (without this, an open scene stopped at --tolerance 0.1 came
+/// out 57 % too bright).
+RgbD ambient_irradiance(const Elements& e, const State& s, const FactorMatrix& fm) {
   RgbD unshot, rho;
-  double area = 0;
+  double area = 0, closure = 0;
   for (std::size_t i = 0; i < e.size(); ++i) {
     unshot += s.unshot[i] * e.area[i];
     rho += e.rho[i] * e.area[i];
     area += e.area[i];
+    closure += (fm.stored() ? std::min(1.0, fm.row_sums()[i]) : 1.0) * e.area[i];
   }
   if (area <= 0) return {};
-  unshot = unshot / area;
-  rho = rho / area;
+  unshot = unshot * (closure / area / area);
+  rho = rho * (closure / area / area);
   return {unshot.r / (1 - rho.r), unshot.g / (1 - rho.g), unshot.b / (1 - rho.b)};
 }
 
@@ -286,11 +293,12 @@ void write_vertex_radiosity(const Scene& scene, Mesh& mesh, const Elements& e, c
       h[std::size_t(v)] += s.indirect[t] * e.area[t];
       w[std::size_t(v)] += e.area[t];
     }
+  for (std::size_t v = 0; v < nv; ++v) h[v] = (w[v] > 0 ? h[v] / w[v] : RgbD{}) + s.ambient;
+  average_indirect_across_seams(scene, mesh, h);
   mesh.radiosity.assign(nv, Rgb{});
   for (std::size_t v = 0; v < nv; ++v) {
     const Material& m = scene.material_of(mesh.vertex_polygon[v]);
-    const RgbD hi = (w[v] > 0 ? h[v] / w[v] : RgbD{}) + s.ambient;
-    const RgbD b = m.emitted_radiosity() + to_double(m.reflectance) * (direct_vertex[v] + hi);
+    const RgbD b = m.emitted_radiosity() + to_double(m.reflectance) * (direct_vertex[v] + h[v]);
     if (!b.finite()) throw RunError(fmt::format("non-finite radiosity at vertex {}", v));
     mesh.radiosity[v] = to_float(b);
   }
@@ -348,7 +356,7 @@ SolveResult solve_radiosity(const Scene& scene, Mesh& mesh, const Visibility& vi
   } else {
     out.method = "progressive-shooting";
     out.iterations = solve_shooting(e, fm, stop, s, residual);
-    if (opt.ambient) s.ambient = ambient_irradiance(e, s);
+    if (opt.ambient) s.ambient = ambient_irradiance(e, s, fm);
   }
   out.residual = emitted_power > 0 ? residual / emitted_power : 0.0;
   write_vertex_radiosity(scene, mesh, e, s, direct_vertex);

@@ -1,0 +1,264 @@
+// `penumbra error`: the reconstruction error of a lit mesh against exact
+// direct light (src/pipeline/evaluate.h). A light field that is constant to
+// 1e-9 gives no error; linear interpolation converges at second order; a
+// discontinuity mesh beats a coarse uniform one in a contact shadow; a lit
+// mesh that does not belong to the scene is refused.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+
+#include <nlohmann/json.hpp>
+
+#include "io/ply.h"
+#include "pipeline/evaluate.h"
+#include "pipeline/pipeline.h"
+#include "scene/obj_loader.h"
+#include "test_util.h"
+
+namespace penumbra {
+namespace {
+
+using test::SceneBuilder;
+using test::TempDir;
+
+/// A 1 x 1 m floor (rho 0.5) at y = 0 under a square light of half-size
+/// `half` at height `height`, facing down, centred over the floor.
+Scene floor_under_light(double half, double height) {
+  SceneBuilder b;
+  const int white = b.material("white", Rgb(0.5f));
+  const int light = b.material("light", Rgb(0.0f), Rgb(1.0f));
+  b.quad({0, 0, 0}, {0, 0, 1}, {1, 0, 1}, {1, 0, 0}, white);
+  const double c = 0.5;
+  b.quad({c - half, height, c - half}, {c + half, height, c - half}, {c + half, height, c + half},
+         {c - half, height, c + half}, light);
+  return b.build();
+}
+
+/// The lit mesh as `penumbra error` sees it: through write_ply and read_ply
+/// (triangle_polygon becomes the OBJ face index).
+Mesh lit_mesh(const Scene& scene, MeshCommandOptions o, const TempDir& dir) {
+  o.solver.bounces = 0;
+  const LitScene lit = run_mesh_stage(scene, o);
+  const std::string path = dir.file("lit.ply");
+  write_ply(path, lit.mesh, polygon_obj_faces(lit.scene));
+  return read_ply(path);
+}
+
+MeshCommandOptions uniform(double max_edge) {
+  MeshCommandOptions o;
+  o.mesh = MeshMethod::uniform;
+  o.max_edge = max_edge;
+  return o;
+}
+
+EvaluateOptions points(std::size_t n) {
+  EvaluateOptions e;
+  e.points = n;
+  return e;
+}
+
+TEST(Evaluate, ConstantLightGivesNoError) {
+  // A 40 m light 1 m above a 1 m floor: the factor is 1 - sum over the four
+  // edges of ~h^2 / (4 d^2) = 1 - O(2.5e-3), and varies across the floor by
+  // O(3 h^2 x^2 / a^4) ~ 5e-6 (the linear terms of opposite edges cancel).
+  const Scene s = floor_under_light(20, 1);
+  TempDir dir;
+  const Mesh m = lit_mesh(s, uniform(1.0), dir);
+  const Evaluation e = evaluate_lit_mesh(s, m, dir.file("lit.ply"), points(4000));
+  EXPECT_EQ(e.overall.points, 4000u);
+  EXPECT_EQ(e.unlocated, 0u);
+  EXPECT_EQ(e.penumbra.points, 0u);
+  EXPECT_EQ(e.receivers, 1u);
+  EXPECT_NEAR(e.receiver_area, 1.0, 1e-12);
+  EXPECT_NEAR(e.mean_exact, 0.5 * kPi, 0.5 * kPi * 5e-3);  // rho E F, F ~ 1
+  EXPECT_LT(e.overall.max, 1e-5);
+  EXPECT_LT(e.overall.l2, 1e-5);
+  std::cout << "[ figures  ] constant light: L1 " << e.overall.l1 << ", L2 " << e.overall.l2 << ", max "
+            << e.overall.max << "\n";
+  EXPECT_EQ(e.indirect_vertices, 0u);
+}
+
+TEST(Evaluate, LinearInterpolationConvergesAtSecondOrder) {
+  // An unoccluded 0.4 m light 0.5 m above the floor: smooth, so halving the
+  // element size should divide the RMS error by about four.
+  const Scene s = floor_under_light(0.2, 0.5);
+  TempDir dir;
+  double prev = 0;
+  for (double h : {0.2, 0.1, 0.05}) {
+    const Evaluation e = evaluate_lit_mesh(s, lit_mesh(s, uniform(h), dir), "lit.ply", points(4000));
+    EXPECT_EQ(e.unlocated, 0u);
+    EXPECT_GT(e.overall.l2, 0.0);
+    if (prev > 0) {
+      EXPECT_GT(prev / e.overall.l2, 2.5) << "max_edge " << h;
+      EXPECT_LT(prev / e.overall.l2, 7.0) << "max_edge " << h;
+    }
+    std::cout << "[ figures  ] max_edge " << h << ": L1 " << e.overall.l1 << ", L2 " << e.overall.l2
+              << ", max " << e.overall.max << "\n";
+    prev = e.overall.l2;
+  }
+}
+
+TEST(Evaluate, DiscontinuityMeshBeatsCoarseUniformInAContactShadow) {
+  std::vector<std::string> warnings;
+  const Scene s = load_obj(test::source_path("scenes/box_on_floor.obj"), {}, &warnings);
+  TempDir dir;
+  const Evaluation u = evaluate_lit_mesh(s, lit_mesh(s, uniform(0.5), dir), "u.ply", points(5000));
+  MeshCommandOptions d;
+  d.max_edge = 0.5;
+  const Evaluation e = evaluate_lit_mesh(s, lit_mesh(s, d, dir), "d.ply", points(5000));
+  // The same points (same seed), so the same exact values and classes.
+  EXPECT_EQ(u.penumbra.points, e.penumbra.points);
+  EXPECT_DOUBLE_EQ(u.mean_exact, e.mean_exact);
+  EXPECT_GT(e.penumbra.points, 100u);
+  EXPECT_GT(u.overall.l1, 2 * e.overall.l1);
+  EXPECT_GT(u.penumbra.l1, 2 * e.penumbra.l1);
+  std::cout << "[ figures  ] box_on_floor, max_edge 0.5: L1 uniform " << u.overall.l1 << " discontinuity "
+            << e.overall.l1 << "; penumbra L1 uniform " << u.penumbra.l1 << " discontinuity " << e.penumbra.l1
+            << "\n";
+}
+
+TEST(Evaluate, IndirectLightIsFlaggedAndDirectOnlySkipsUnlitReceivers) {
+  // A ceiling beside the light, in its plane: no direct light reaches it, the
+  // floor lights it once the solver bounces.
+  SceneBuilder b;
+  const int white = b.material("white", Rgb(0.5f));
+  const int light = b.material("light", Rgb(0.0f), Rgb(1.0f));
+  b.quad({0, 0, 0}, {0, 0, 1}, {1, 0, 1}, {1, 0, 0}, white);
+  b.quad({0.4, 1, 0.4}, {0.6, 1, 0.4}, {0.6, 1, 0.6}, {0.4, 1, 0.6}, light);
+  b.quad({0, 1, 0}, {1, 1, 0}, {1, 1, 0.3}, {0, 1, 0.3}, white);  // facing down
+  const Scene s = b.build();
+  TempDir dir;
+  MeshCommandOptions full = uniform(0.2);
+  const LitScene lit = run_mesh_stage(s, full);
+  write_ply(dir.file("full.ply"), lit.mesh, polygon_obj_faces(lit.scene));
+  const Mesh m = read_ply(dir.file("full.ply"));
+  const Evaluation all = evaluate_lit_mesh(s, m, "full.ply", points(2000));
+  EXPECT_GT(all.indirect_vertices, 0u);
+  EXPECT_EQ(all.receivers, 2u);
+  EvaluateOptions o = points(2000);
+  o.direct_only = true;
+  const Evaluation lit_only = evaluate_lit_mesh(s, m, "full.ply", o);
+  EXPECT_EQ(lit_only.receivers, 1u);
+  EXPECT_NEAR(lit_only.receiver_area, 1.0, 1e-12);
+  // The direct-only mesh of the same scene has nothing beyond E there.
+  const Evaluation direct = evaluate_lit_mesh(s, lit_mesh(s, uniform(0.2), dir), "lit.ply", points(2000));
+  EXPECT_EQ(direct.indirect_vertices, 0u);
+}
+
+TEST(Evaluate, SameSeedSameFigures) {
+  const Scene s = floor_under_light(0.2, 0.5);
+  TempDir dir;
+  const Mesh m = lit_mesh(s, uniform(0.2), dir);
+  const Evaluation a = evaluate_lit_mesh(s, m, "lit.ply", points(3000));
+  const Evaluation b = evaluate_lit_mesh(s, m, "lit.ply", points(3000));
+  EXPECT_EQ(a.overall.l1, b.overall.l1);
+  EXPECT_EQ(a.overall.max, b.overall.max);
+  EvaluateOptions other = points(3000);
+  other.seed = 7;
+  EXPECT_NE(evaluate_lit_mesh(s, m, "lit.ply", other).overall.l1, a.overall.l1);
+}
+
+// --- through the CLI -------------------------------------------------------------
+
+const char* kMtl =
+    "newmtl white\nKd 0.5 0.5 0.5\n"
+    "newmtl light\nKd 0 0 0\nKe 1 1 1\n";
+const char* kObj =
+    "mtllib scene.mtl\n"
+    "v 0 0 0\nv 1 0 0\nv 1 0 1\nv 0 0 1\n"
+    "v 0.3 1 0.3\nv 0.7 1 0.3\nv 0.7 1 0.7\nv 0.3 1 0.7\n"
+    "usemtl white\nf 1 4 3 2\n"
+    "usemtl light\nf 5 6 7 8\n";
+
+struct CliCase {
+  TempDir dir;
+  std::string obj, ply;
+  CliCase() {
+    dir.write("scene.mtl", kMtl);
+    obj = dir.write("scene.obj", kObj);
+    ply = dir.file("lit.ply");
+    const auto r =
+        test::run_penumbra("mesh '" + obj + "' -o '" + ply + "' --bounces 0 --max-edge 0.25 --quiet", dir);
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+  }
+};
+
+TEST(Evaluate, CliWritesJsonAndOneLine) {
+  CliCase c;
+  const std::string json = c.dir.file("e.json");
+  auto r = test::run_penumbra(
+      "error '" + c.obj + "' '" + c.ply + "' --points 2000 --json '" + json + "' --quiet", c.dir);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(
+      std::regex_search(r.out, std::regex("^error: 2000 points, 0 in the penumbra; .* L1 [0-9.e-]+ L2 ")))
+      << r.out;
+  EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1);
+  std::ifstream in(json);
+  const nlohmann::json j = nlohmann::json::parse(in);
+  EXPECT_EQ(j["command"], "error");
+  EXPECT_EQ(j["overall"]["points"], 2000);
+  EXPECT_EQ(j["penumbra"]["points"], 0);
+  for (const char* k : {"l1", "l2", "max", "mean_abs_W_m2", "rms_W_m2", "max_abs_W_m2"})
+    EXPECT_TRUE(j["overall"].contains(k)) << k;
+  EXPECT_GT(double(j["mean_exact_B_W_m2"]), 0.0);
+  EXPECT_LT(double(j["overall"]["l1"]), 0.05);
+  // Bitwise the same figures at one and two threads.
+  const std::string json1 = c.dir.file("e1.json");
+  r = test::run_penumbra(
+      "error '" + c.obj + "' '" + c.ply + "' --points 2000 --threads 1 --json '" + json1 + "' --quiet",
+      c.dir);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::ifstream in1(json1);
+  const nlohmann::json j1 = nlohmann::json::parse(in1);
+  EXPECT_EQ(j1["overall"], j["overall"]);
+  EXPECT_EQ(j1["penumbra"], j["penumbra"]);
+}
+
+/// Exit 1, one line naming `file`, no JSON written.
+void expect_refused(const CliCase& c, const std::string& scene, const std::string& ply,
+                    const std::string& file, const std::string& fragment) {
+  const std::string json = c.dir.file("refused.json");
+  const auto r =
+      test::run_penumbra("error '" + scene + "' '" + ply + "' --json '" + json + "' --quiet", c.dir);
+  EXPECT_EQ(r.exit_code, 1) << r.out;
+  EXPECT_EQ(r.err.rfind("penumbra: " + file + ": ", 0), 0u) << r.err;
+  EXPECT_NE(r.err.find(fragment), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(json));
+  EXPECT_TRUE(r.out.empty()) << r.out;
+}
+
+TEST(Evaluate, CliRefusesALitMeshOfAnotherScene) {
+  CliCase c;
+  // The box on the floor has more faces and other planes than the lit mesh's.
+  const std::string other = test::source_path("scenes/box_on_floor.obj");
+  expect_refused(c, other, c.ply, c.ply, "not made from this scene");
+  // The other way round: face indices beyond this scene's two faces.
+  const std::string big = c.dir.file("box.ply");
+  auto r =
+      test::run_penumbra("mesh '" + other + "' -o '" + big + "' --bounces 0 --mesh uniform --quiet", c.dir);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  expect_refused(c, c.obj, big, big, "no face of");
+}
+
+TEST(Evaluate, CliRefusesAPartialLitMesh) {
+  CliCase c;
+  Mesh m = read_ply(c.ply);
+  m.triangles.resize(m.triangles.size() / 2);  // half the floor (and no light)
+  m.triangle_polygon.resize(m.triangles.size());
+  const std::string half = c.dir.file("half.ply");
+  write_ply(half, m);
+  expect_refused(c, c.obj, half, half, "cover");
+}
+
+TEST(Evaluate, CliRefusesMissingFiles) {
+  CliCase c;
+  expect_refused(c, c.obj, c.dir.file("none.ply"), c.dir.file("none.ply"), "no such file");
+  expect_refused(c, c.dir.file("none.obj"), c.ply, c.dir.file("none.obj"), "no such file");
+}
+
+}  // namespace
+}  // namespace penumbra
