@@ -11,6 +11,7 @@ endif()
 
 option(PENUMBRA_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(PENUMBRA_BUILD_BENCHMARKS "Build the Google Benchmark target" ON)
+option(PENUMBRA_FUZZ "Build the libFuzzer harnesses of tools/fuzz/ (clang only; tools/fuzz.sh)" OFF)
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
@@ -103,4 +104,29 @@ if(PENUMBRA_BUILD_BENCHMARKS)
     target_link_libraries(penumbra_bench PRIVATE penumbra_pipeline
                           benchmark::benchmark)
   endif()
+endif()
+
+# --- fuzz targets: libFuzzer + ASan + UBSan on the input readers (tools/fuzz.sh) ----
+if(PENUMBRA_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "PENUMBRA_FUZZ needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++")
+  endif()
+  set(PENUMBRA_SANITIZE -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  # The readers and what they call, instrumented; tinyobjloader compiled in.
+  add_library(penumbra_fuzz_inputs STATIC
+    src/scene/obj_loader.cpp src/scene/camera.cpp src/scene/scene.cpp src/geometry/polygon.cpp
+    src/geometry/vec.cpp src/util/log.cpp src/util/text_file.cpp src/render/camera.cpp
+    tools/fuzz/tinyobj_impl.cpp)
+  target_include_directories(penumbra_fuzz_inputs PUBLIC ${CMAKE_SOURCE_DIR}/src)
+  target_compile_definitions(penumbra_fuzz_inputs PUBLIC TINYOBJLOADER_USE_DOUBLE)
+  target_compile_options(penumbra_fuzz_inputs PUBLIC ${PENUMBRA_SANITIZE} -fsanitize=fuzzer-no-link)
+  target_link_libraries(penumbra_fuzz_inputs PUBLIC fmt::fmt nlohmann_json::nlohmann_json)
+  file(GLOB PENUMBRA_FUZZ_HARNESSES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tools/fuzz/fuzz_*.cpp)
+  foreach(harness ${PENUMBRA_FUZZ_HARNESSES})
+    get_filename_component(name ${harness} NAME_WE)
+    add_executable(${name} ${harness})
+    target_compile_options(${name} PRIVATE ${PENUMBRA_WARNINGS})
+    target_link_options(${name} PRIVATE -fsanitize=fuzzer ${PENUMBRA_SANITIZE})
+    target_link_libraries(${name} PRIVATE penumbra_fuzz_inputs)
+  endforeach()
 endif()

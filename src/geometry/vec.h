@@ -54,6 +54,19 @@ inline bool is_finite(const Vec3& a) {
   return std::isfinite(a.x) && std::isfinite(a.y) && std::isfinite(a.z);
 }
 constexpr Vec3 lerp(const Vec3& a, const Vec3& b, double t) { return a + (b - a) * t; }
+/// `a` scaled by a power of two so that its largest component is in [0.5, 1).
+/// The scaling is exact, so a direction, or the direction of a cross product,
+/// computed from it is bitwise the one computed from `a` wherever that does
+/// not overflow (components past 1e154) or underflow (below 1e-154).
+inline Vec3 rescaled(const Vec3& a) {
+  const double m = max_abs_component(a);
+  if (!(m > 0) || !std::isfinite(m)) return a;
+  int e = 0;
+  std::frexp(m, &e);
+  return {std::ldexp(a.x, -e), std::ldexp(a.y, -e), std::ldexp(a.z, -e)};
+}
+/// normalize() for any finite magnitude: the unit vector along `a`, zero for zero.
+inline Vec3 direction_of(const Vec3& a) { return normalize(rescaled(a)); }
 
 struct Vec2 {
   double x = 0, y = 0;

@@ -8,8 +8,10 @@ namespace penumbra {
 
 PinholeCamera::PinholeCamera(const CameraSpec& spec, int width, int height)
     : eye_(spec.eye), width_(width), height_(height) {
-  forward_ = normalize(spec.look_at - spec.eye);
-  right_ = normalize(cross(forward_, spec.up));
+  // Rescaled: eye, look_at and up may be huge or tiny (the camera file checks
+  // only that look_at - eye is finite); the result is bitwise the plain one.
+  forward_ = direction_of(spec.look_at - spec.eye);
+  right_ = direction_of(cross(forward_, rescaled(spec.up)));
   up_ = cross(right_, forward_);
   tan_half_ = std::tan(0.5 * spec.fov_y_deg * kPi / 180.0);
   aspect_ = double(width) / double(height);

@@ -8,14 +8,13 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
-#include <iterator>
 #include <numbers>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include "util/error.h"
+#include "util/text_file.h"
 
 namespace penumbra {
 namespace {
@@ -139,15 +138,23 @@ int Doc::side(const std::string& key) const {
   return int(v);
 }
 
+/// |a| without the overflow or underflow of squaring its components.
+double magnitude(const Vec3& a) {
+  const double m = max_abs_component(a);
+  return m > 0 ? m * length(a / m) : 0;
+}
+
 void check_view(const CameraSpec& c, const Doc& doc) {
   const Vec3 dir = c.look_at - c.eye;
+  if (!is_finite(dir))
+    doc.fail("look_at", "\"look_at\" and \"eye\" are too far apart: their difference overflows");
   const double scale = std::max(max_abs_component(c.eye), max_abs_component(c.look_at));
-  if (length(dir) <= kSamePointRelative * scale || length(dir) == 0)
+  if (magnitude(dir) <= kSamePointRelative * scale || magnitude(dir) == 0)
     doc.fail("look_at", fmt::format("\"look_at\" is the same point as \"eye\" (distance {:.3g}): "
                                     "no view direction",
-                                    length(dir)));
-  if (length(c.up) == 0) doc.fail("up", "\"up\" is the zero vector");
-  const double sine = length(cross(normalize(dir), normalize(c.up)));
+                                    magnitude(dir)));
+  if (max_abs_component(c.up) == 0) doc.fail("up", "\"up\" is the zero vector");
+  const double sine = length(cross(direction_of(dir), direction_of(c.up)));
   if (sine < kMinUpSine)
     doc.fail("up", fmt::format("\"up\" is parallel to the view direction (angle {:.3g} degrees)",
                                std::asin(std::min(sine, 1.0)) * 180 / std::numbers::pi));
@@ -173,9 +180,9 @@ CameraSpec parse_camera(const std::string& text, const std::string& path_for_err
 }
 
 CameraSpec load_camera(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, 0, fmt::format("cannot read camera file: {}", std::strerror(errno)));
-  const std::string text{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+  std::string text;
+  if (!read_text_file(path, &text))
+    throw InputError(path, 0, fmt::format("cannot read camera file: {}", std::strerror(errno)));
   return parse_camera(text, path);
 }
 

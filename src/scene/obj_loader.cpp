@@ -2,10 +2,15 @@
 //
 // tinyobjloader keeps no line numbers, so a light pre-scan of the text records
 // where every vertex, face, mtllib, usemtl and material colour is; messages
-// name FILE:LINE from it. The pre-scan also catches what tinyobjloader would
-// silently turn into something else: "nan"/"inf" coordinates (it reads them as
-// 0) and faces with fewer than 3 indices (it drops them, which would shift the
-// face numbering).
+// name FILE:LINE from it. The pre-scan splits lines and fields exactly as
+// tinyobjloader does, and catches what it would silently turn into something
+// else: "nan"/"inf" coordinates and malformed numbers (it reads them as 0),
+// malformed or overflowing indices (atoi), faces with fewer than 3 indices
+// (it drops them, which would shift the face numbering) or more than 255 (it
+// keeps the count in a byte), NUL bytes (it ends a line there), exponents of
+// 10 digits or more (its int overflows); it never sees the `vw` and `t`
+// extensions, which it mishandles. tinyobjloader then parses the very texts
+// the pre-scan read; it never opens a file itself.
 #include "scene/obj_loader.h"
 
 #include <tiny_obj_loader.h>
@@ -14,13 +19,16 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
-#include <fstream>
-#include <iterator>
+#include <limits>
+#include <map>
+#include <optional>
 #include <set>
 #include <sstream>
+#include <string_view>
 
 #include "util/error.h"
 #include "util/log.h"
+#include "util/text_file.h"
 
 namespace penumbra {
 namespace {
@@ -28,14 +36,6 @@ namespace {
 constexpr const char* kChannel[3] = {"red", "green", "blue"};
 
 // ---- text helpers -------------------------------------------------------------
-
-/// The whole file, or nothing (errno says why) when it cannot be read.
-bool read_text(const std::string& path, std::string* text) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return false;
-  text->assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-  return !in.bad();
-}
 
 /// Lines as tinyobjloader counts them: "\n", "\r\n" and a lone "\r" each end one.
 std::vector<std::string> split_lines(const std::string& text) {
@@ -55,11 +55,71 @@ std::vector<std::string> split_lines(const std::string& text) {
   return lines;
 }
 
+bool is_blank(char c) { return c == ' ' || c == '\t'; }
+bool is_digit(char c) { return c >= '0' && c <= '9'; }
+
+/// Digits in the exponent of a field that tinyobjloader's number parser
+/// (tryParseDouble) reads as a number, 0 when it has none. That parser
+/// overflows a signed int (undefined behaviour) on exponents of 10 digits.
+std::size_t exponent_digits(std::string_view s) {
+  std::size_t i = s.starts_with('+') || s.starts_with('-') ? 1 : 0;
+  const bool leading_dot = i < s.size() && s[i] == '.';
+  std::size_t digits = 0;
+  for (; !leading_dot && i < s.size() && is_digit(s[i]); ++i) ++digits;
+  if (!leading_dot && digits == 0) return 0;
+  if (i < s.size() && s[i] == '.') ++i;
+  while (i < s.size() && is_digit(s[i])) ++i;
+  if (i == s.size() || (s[i] != 'e' && s[i] != 'E')) return 0;
+  if (++i < s.size() && (s[i] == '+' || s[i] == '-')) ++i;
+  std::size_t n = 0;
+  for (; i < s.size() && is_digit(s[i]); ++i) ++n;
+  return n;
+}
+
+// tinyobjloader's exponent stays within int up to 9 digits.
+constexpr std::size_t kMaxExponentDigits = 9;
+
+/// What would make tinyobjloader misread a line, or misbehave on it, whatever
+/// the directive: a NUL byte (it ends the line there, the pre-scan would not,
+/// and the two would read different files) and a number with an exponent too
+/// long for it.
+void check_text_line(const std::string& line, const std::string& path, int line_no) {
+  const std::size_t nul = line.find('\0');
+  if (nul != std::string::npos)
+    throw InputError(path, line_no, fmt::format("NUL byte at column {}: not a text file", nul + 1));
+  for (std::size_t i = 0; i < line.size();) {
+    while (i < line.size() && is_blank(line[i])) ++i;
+    std::size_t j = i;
+    while (j < line.size() && !is_blank(line[j])) ++j;
+    const std::string_view field(line.data() + i, j - i);
+    if (exponent_digits(field) > kMaxExponentDigits)
+      throw InputError(path, line_no,
+                       fmt::format("number '{}' has an exponent of {} digits; at most {} can be read", field,
+                                   exponent_digits(field), kMaxExponentDigits));
+    i = j;
+  }
+}
+
+/// Fields of a line as tinyobjloader separates them: by spaces and tabs only
+/// (a vertical tab or form feed is part of a field to it).
 std::vector<std::string> tokens_of(const std::string& line) {
-  std::istringstream in(line);
   std::vector<std::string> out;
-  for (std::string t; in >> t;) out.push_back(t);
+  for (std::size_t i = 0; i < line.size();) {
+    while (i < line.size() && is_blank(line[i])) ++i;
+    std::size_t j = i;
+    while (j < line.size() && !is_blank(line[j])) ++j;
+    if (j > i) out.push_back(line.substr(i, j - i));
+    i = j;
+  }
   return out;
+}
+
+/// Whether the line, past leading blanks, starts with `key` followed by a
+/// blank: how tinyobjloader recognises `newmtl`, `mtllib`, `v`, `f`, `Kd`...
+bool has_keyword(const std::string& line, std::string_view key) {
+  const std::size_t at = line.find_first_not_of(" \t");
+  return at != std::string::npos && line.compare(at, key.size(), key) == 0 && at + key.size() < line.size() &&
+         is_blank(line[at + key.size()]);
 }
 
 /// Rest of the line after a keyword and one separator, trailing blanks removed
@@ -100,6 +160,42 @@ bool parse_number(const std::string& s, double* out) {
   return end != s.c_str() && *end == '\0';
 }
 
+/// A number tinyobjloader reads whole: [sign] digits [. [digits]] or
+/// [sign] . digits, then an optional exponent [eE] [sign] digits. Anything
+/// else it reads as a prefix ("1,5" is 1, "0x10" is 0) or as 0 without a word.
+bool is_decimal(const std::string& s) {
+  std::size_t i = 0, digits = 0;
+  const std::size_t n = s.size();
+  if (i < n && (s[i] == '+' || s[i] == '-')) ++i;
+  for (; i < n && is_digit(s[i]); ++i) ++digits;
+  if (i < n && s[i] == '.')
+    for (++i; i < n && is_digit(s[i]); ++i) ++digits;
+  if (digits == 0) return false;
+  if (i < n && (s[i] == 'e' || s[i] == 'E')) {
+    if (++i < n && (s[i] == '+' || s[i] == '-')) ++i;
+    std::size_t exponent_digits = 0;
+    for (; i < n && is_digit(s[i]); ++i) ++exponent_digits;
+    if (exponent_digits == 0) return false;
+  }
+  return i == n;
+}
+
+/// An OBJ index as tinyobjloader reads it with atoi: [sign] digits, within
+/// int (atoi's overflow would silently pick another vertex).
+bool is_index(std::string_view s) {
+  std::size_t i = s.starts_with('+') || s.starts_with('-') ? 1 : 0;
+  if (i == s.size() || s.size() - i > 10) return false;
+  long long v = 0;
+  for (; i < s.size(); ++i) {
+    if (!is_digit(s[i])) return false;
+    v = 10 * v + (s[i] - '0');
+  }
+  return v <= std::numeric_limits<int>::max();
+}
+
+/// A value for messages: NaN without the sign that arithmetic may leave on it.
+double shown(double v) { return std::isnan(v) ? std::abs(v) : v; }
+
 void warn(std::vector<std::string>* warnings, const std::string& text) {
   log_warning("{}", text);
   if (warnings) warnings->push_back(text);
@@ -116,17 +212,48 @@ struct ObjScan {
   std::vector<int> vertex_lines;  // vertex index -> line
   std::vector<int> face_lines;    // face index -> line
   std::vector<Directive> mtllibs, usemtls;
+  std::string text;  // what tinyobjloader parses: the lines, some blanked
 };
 
+/// tinyobjloader extensions Penumbra has no use for and that it mishandles:
+/// `vw` (skin weights) converts a joint index beyond int to int (undefined
+/// behaviour), `t` (tags) allocates up to 3 x 8192 values per line and copies
+/// them into every shape (a 57 KB file took over 4 GB). Their lines reach it
+/// blank, so line numbers stay.
+bool hidden_from_tinyobj(const std::string& key) { return key == "vw" || key == "t"; }
+
+// tinyobjloader keeps a face's vertex count in an unsigned char.
+constexpr std::size_t kMaxFaceVertices = 255;
+
+/// tinyobjloader reads a missing or malformed coordinate as 0 without a word;
+/// the pre-scan refuses them instead.
 void check_vertex_line(const std::vector<std::string>& tok, const std::string& path, int line,
                        std::size_t index) {
-  for (std::size_t c = 1; c < tok.size() && c <= 3; ++c) {
+  if (tok.size() < 4)
+    throw InputError(path, line,
+                     fmt::format("vertex {} has {} coordinates; a vertex needs x y z", index + 1, tok.size() - 1));
+  for (std::size_t c = 1; c <= 3; ++c) {
     double v = 0;
     if (parse_number(tok[c], &v) && !std::isfinite(v))
       throw InputError(
           path, line,
           fmt::format("vertex {} has a non-finite {} coordinate ({})", index + 1, "xyz"[c - 1], tok[c]));
+    if (!is_decimal(tok[c]))
+      throw InputError(path, line,
+                       fmt::format("vertex {}: the {} coordinate '{}' is not a number", index + 1, "xyz"[c - 1],
+                                   tok[c]));
   }
+}
+
+/// `i`, `i/t`, `i//n` or `i/t/n` with integer indices, as tinyobjloader reads them.
+bool is_face_vertex(std::string_view field) {
+  const std::size_t a = field.find('/');
+  if (!is_index(field.substr(0, a))) return false;
+  if (a == std::string_view::npos) return true;
+  const std::string_view rest = field.substr(a + 1);
+  const std::size_t b = rest.find('/');
+  if (b == std::string_view::npos) return is_index(rest);
+  return (b == 0 || is_index(rest.substr(0, b))) && is_index(rest.substr(b + 1));
 }
 
 void check_face_line(const std::vector<std::string>& tok, const std::string& path, int line) {
@@ -137,6 +264,17 @@ void check_face_line(const std::vector<std::string>& tok, const std::string& pat
                      fmt::format("face has {} vertices; a face needs at least 3 "
                                  "distinct vertices",
                                  n));
+  if (n > kMaxFaceVertices)
+    throw InputError(path, line,
+                     fmt::format("face has {} vertices; at most {} are supported (split it into smaller "
+                                 "polygons)",
+                                 n, kMaxFaceVertices));
+  for (std::size_t k = 1; k <= n; ++k)
+    if (!is_face_vertex(tok[k]))
+      throw InputError(path, line,
+                       fmt::format("face vertex {} is '{}', not an index (i, i/t, i//n or i/t/n with "
+                                   "integers)",
+                                   k, tok[k]));
 }
 
 ObjScan scan_obj(const std::string& text, const std::string& path) {
@@ -144,19 +282,27 @@ ObjScan scan_obj(const std::string& text, const std::string& path) {
   const std::vector<std::string> lines = split_lines(text);
   for (std::size_t i = 0; i < lines.size(); ++i) {
     const int line = int(i) + 1;
+    check_text_line(lines[i], path, line);
     const std::vector<std::string> tok = tokens_of(lines[i]);
-    if (tok.empty()) continue;
+    const bool hidden = !tok.empty() && hidden_from_tinyobj(tok[0]);
+    scan.text.append(hidden ? std::string() : lines[i]).push_back('\n');
+    if (tok.empty() || hidden) continue;
     const std::string& key = tok[0];
+    // A bare "v" or "f" (no blank after it) is no directive to tinyobjloader,
+    // but it is refused here all the same (no coordinates, no vertices).
     if (key == "v") {
       check_vertex_line(tok, path, line, scan.vertex_lines.size());
       scan.vertex_lines.push_back(line);
     } else if (key == "f") {
       check_face_line(tok, path, line);
       scan.face_lines.push_back(line);
-    } else if (key == "mtllib") {
+    } else if (has_keyword(lines[i], "mtllib")) {
       scan.mtllibs.push_back({line, split_mtllib(rest_after_keyword(lines[i], 6))});
-    } else if (key == "usemtl") {
-      scan.usemtls.push_back({line, {tok.begin() + 1, tok.end()}});
+    } else if (key.starts_with("usemtl")) {
+      // tinyobjloader takes any line starting "usemtl", the name being the
+      // next field ("usemtlX" names X).
+      const std::vector<std::string> rest = tokens_of(lines[i].substr(lines[i].find("usemtl") + 6));
+      scan.usemtls.push_back({line, {rest.begin(), rest.end()}});
     }
   }
   return scan;
@@ -179,9 +325,10 @@ std::vector<MtlEntry> scan_mtl(const std::string& text, const std::string& file)
   const std::vector<std::string> lines = split_lines(text);
   for (std::size_t i = 0; i < lines.size(); ++i) {
     const int line = int(i) + 1;
+    check_text_line(lines[i], file, line);
     const std::vector<std::string> tok = tokens_of(lines[i]);
     if (tok.empty()) continue;
-    if (tok[0] == "newmtl" && tok.size() > 1) {
+    if (has_keyword(lines[i], "newmtl") && tok.size() > 1) {
       if (!cur.name.empty()) out.push_back(cur);
       cur = MtlEntry{rest_after_keyword(lines[i], 6), file, line, {}, {}};
     } else if (tok[0] == "Kd") {
@@ -201,77 +348,93 @@ std::string mtl_path(const std::string& obj_path, const std::string& name) {
   return obj_path.substr(0, slash) + "/" + name;
 }
 
-void scan_mtllib_line(const Directive& d, const std::string& obj_path, std::set<std::string>& loaded,
-                      std::vector<MtlEntry>& entries, std::vector<std::string>* warnings) {
+/// The MTL files the pre-scan read, by the name mtllib gave them, and their
+/// materials in tinyobjloader's order.
+struct Libraries {
+  std::map<std::string, std::string> texts;
+  std::vector<MtlEntry> entries;
+};
+
+void scan_mtllib_line(const Directive& d, const std::string& obj_path, Libraries& libs,
+                      std::vector<std::string>* warnings) {
   bool read_one = false;
   for (const std::string& name : d.args) {
     const std::string file = mtl_path(obj_path, name);
     std::string text;
-    if (!read_text(file, &text))
-      throw InputError(
-          obj_path, d.line,
-          fmt::format("material library '{}' not found ({}: {})", name, file, std::strerror(errno)));
-    if (loaded.count(name)) continue;
+    if (!read_text_file(file, &text))
+      throw InputError(obj_path, d.line,
+                       fmt::format("material library '{}' {} ({}: {})", name,
+                                   errno == ENOENT ? "not found" : "cannot be read", file, std::strerror(errno)));
+    if (libs.texts.count(name)) continue;
     if (read_one) {  // tinyobjloader reads only the first new library of a line
       warn(warnings, fmt::format("{}:{}: material library '{}' ignored: put each library on "
                                  "its own mtllib line",
                                  obj_path, d.line, name));
       continue;
     }
-    loaded.insert(name);
     read_one = true;
-    for (MtlEntry& e : scan_mtl(text, file)) entries.push_back(std::move(e));
+    for (MtlEntry& e : scan_mtl(text, file)) libs.entries.push_back(std::move(e));
+    libs.texts.emplace(name, std::move(text));
   }
 }
 
-std::vector<MtlEntry> scan_libraries(const ObjScan& scan, const std::string& obj_path,
-                                     std::vector<std::string>* warnings) {
-  std::set<std::string> loaded;
-  std::vector<MtlEntry> entries;
+Libraries scan_libraries(const ObjScan& scan, const std::string& obj_path, std::vector<std::string>* warnings) {
+  Libraries libs;
   for (const Directive& d : scan.mtllibs) {
     if (d.args.empty()) warn(warnings, fmt::format("{}:{}: mtllib names no file", obj_path, d.line));
-    scan_mtllib_line(d, obj_path, loaded, entries, warnings);
+    scan_mtllib_line(d, obj_path, libs, warnings);
   }
-  return entries;
+  return libs;
 }
 
 // ---- material checks --------------------------------------------------------------
 
-/// A channel as written in the file (so "nan" is seen), else tinyobjloader's value.
-double channel(const Directive& d, const tinyobj::real_t* parsed, int c) {
-  double v = 0;
-  if (std::size_t(c) < d.args.size() && parse_number(d.args[std::size_t(c)], &v)) return v;
-  return double(parsed[c]);
+/// The first channel of a colour that fails `ok`, with its value, checking
+/// both the value as written (when it reads as a number, so "nan", which
+/// tinyobjloader reads as 0, is seen) and the value tinyobjloader stored, which
+/// is what the scene gets (it reads "0e500" as NaN).
+std::optional<std::pair<int, double>> bad_channel(const Directive& d, const tinyobj::real_t* stored,
+                                                  bool (*ok)(double)) {
+  for (int c = 0; c < 3; ++c) {
+    double written = 0;
+    if (std::size_t(c) < d.args.size() && parse_number(d.args[std::size_t(c)], &written) && !ok(written))
+      return std::pair{c, written};
+    if (!ok(double(stored[c]))) return std::pair{c, shown(double(stored[c]))};
+  }
+  return std::nullopt;
 }
 
+bool valid_reflectance(double v) { return v >= 0 && v < 1; }
+
+// Ke is kept in single precision: a larger value would become infinite.
+constexpr double kMaxEmission = double(std::numeric_limits<float>::max());
+bool valid_emission(double v) { return v >= 0 && v <= kMaxEmission; }
+
 void check_reflectance(const MtlEntry& e, const tinyobj::real_t* kd) {
-  const int line = e.kd.line ? e.kd.line : e.line;
-  for (int c = 0; c < 3; ++c) {
-    const double v = channel(e.kd, kd, c);
-    if (v >= 0 && v < 1) continue;
-    const std::string why = !std::isfinite(v) ? std::string("not finite; it must be in [0, 1)")
-                            : v < 0           ? fmt::format("{:.6g} below the allowed [0, 1)", -v)
-                                              : std::string(
-                                                    "outside [0, 1): a reflectance must be below 1, "
-                                                              "no surface reflects all the light it receives");
-    throw InputError(
-        e.file, line,
-        fmt::format("Kd of material '{}' is {:.6g} in the {} channel, {}", e.name, v, kChannel[c], why));
-  }
+  const auto bad = bad_channel(e.kd, kd, valid_reflectance);
+  if (!bad) return;
+  const auto [c, v] = *bad;
+  const std::string why = !std::isfinite(v) ? std::string("not finite; it must be in [0, 1)")
+                          : v < 0           ? fmt::format("{:.6g} below the allowed [0, 1)", -v)
+                                            : std::string(
+                                                  "outside [0, 1): a reflectance must be below 1, "
+                                                            "no surface reflects all the light it receives");
+  throw InputError(
+      e.file, e.kd.line ? e.kd.line : e.line,
+      fmt::format("Kd of material '{}' is {:.6g} in the {} channel, {}", e.name, v, kChannel[c], why));
 }
 
 void check_emission(const MtlEntry& e, const tinyobj::real_t* ke) {
-  const int line = e.ke.line ? e.ke.line : e.line;
-  for (int c = 0; c < 3; ++c) {
-    const double v = channel(e.ke, ke, c);
-    if (std::isfinite(v) && v >= 0) continue;
-    const std::string why = std::isfinite(v) ? fmt::format("must not be negative ({:.6g} below 0)", -v)
-                                             : std::string("must be finite");
-    throw InputError(e.file, line,
-                     fmt::format("Ke of material '{}' is {:.6g} in the {} channel: "
-                                 "emitted radiance {}",
-                                 e.name, v, kChannel[c], why));
-  }
+  const auto bad = bad_channel(e.ke, ke, valid_emission);
+  if (!bad) return;
+  const auto [c, v] = *bad;
+  const std::string why = !std::isfinite(v) ? std::string("must be finite")
+                          : v < 0           ? fmt::format("must not be negative ({:.6g} below 0)", -v)
+                                            : fmt::format("must be at most {:.6g} (single precision)", kMaxEmission);
+  throw InputError(e.file, e.ke.line ? e.ke.line : e.line,
+                   fmt::format("Ke of material '{}' is {:.6g} in the {} channel: "
+                               "emitted radiance {}",
+                               e.name, v, kChannel[c], why));
 }
 
 /// The k-th pre-scanned entry of that name, where k counts the earlier
@@ -293,14 +456,17 @@ Material to_material(const tinyobj::material_t& m) {
           Rgb(float(m.emission[0]), float(m.emission[1]), float(m.emission[2]))};
 }
 
+/// Every material is checked on the values it will hold. Its line comes from
+/// the pre-scan; one the pre-scan did not see (the two parsers disagreeing)
+/// is named by the OBJ file.
 std::vector<Material> convert_materials(const std::vector<tinyobj::material_t>& mats,
-                                        const std::vector<MtlEntry>& entries) {
+                                        const std::vector<MtlEntry>& entries, const std::string& obj_path) {
   std::vector<Material> out;
   for (std::size_t i = 0; i < mats.size(); ++i) {
-    if (const MtlEntry* e = entry_for(mats, i, entries)) {
-      check_reflectance(*e, mats[i].diffuse);
-      check_emission(*e, mats[i].emission);
-    }
+    const MtlEntry* found = entry_for(mats, i, entries);
+    const MtlEntry e = found ? *found : MtlEntry{mats[i].name, obj_path, 0, {}, {}};
+    check_reflectance(e, mats[i].diffuse);
+    check_emission(e, mats[i].emission);
     out.push_back(to_material(mats[i]));
   }
   return out;
@@ -331,27 +497,70 @@ int line_in_message(const std::string& msg) {
   return at == std::string::npos ? 0 : std::atoi(msg.c_str() + at + 5);
 }
 
-tinyobj::ObjReader parse_with_tinyobj(const std::string& path) {
-  tinyobj::ObjReaderConfig config;
-  config.triangulate = false;  // keep n-gons: they are the scene's polygons
-  config.vertex_color = false;
-  tinyobj::ObjReader reader;
-  if (!reader.ParseFromFile(path, config)) {
-    std::string msg = reader.Error();
-    msg = msg.substr(0, msg.find('\n'));
+/// Hands tinyobjloader the MTL texts the pre-scan read and checked, instead
+/// of letting it open the files again (a second read may differ, and its
+/// stream throws on a folder). Each library is given once, looked up by its
+/// name, else without the trailing blanks tinyobjloader keeps at the end of a
+/// line (the pre-scan drops them); any other name, such as the empty one that
+/// a trailing space gives it, reads as missing.
+class ScannedLibraries : public tinyobj::MaterialReader {
+ public:
+  explicit ScannedLibraries(const std::map<std::string, std::string>& texts) : texts_(texts) {}
+  bool operator()(const std::string& name, std::vector<tinyobj::material_t>* materials,
+                  std::map<std::string, int>* names, std::string* warn, std::string* err) override {
+    auto it = texts_.find(name);
+    if (it == texts_.end()) it = texts_.find(name.substr(0, name.find_last_not_of(" \t") + 1));
+    if (it == texts_.end()) return false;
+    if (given_.insert(it->first).second) {
+      std::istringstream in(it->second);
+      tinyobj::LoadMtl(names, materials, &in, warn, err);
+    }
+    return true;
+  }
+
+ private:
+  const std::map<std::string, std::string>& texts_;
+  std::set<std::string> given_;
+};
+
+struct ParsedObj {
+  tinyobj::attrib_t attrib;
+  std::vector<tinyobj::shape_t> shapes;
+  std::vector<tinyobj::material_t> materials;
+};
+
+/// tinyobjloader on the very text the pre-scan checked (`ObjScan::text`).
+ParsedObj parse_with_tinyobj(const std::string& text, const Libraries& libs, const std::string& path) {
+  ParsedObj obj;
+  std::istringstream in(text);
+  ScannedLibraries reader(libs.texts);
+  std::string warnings, error;
+  // triangulate = false keeps n-gons (they are the scene's polygons); no vertex colours.
+  if (!tinyobj::LoadObj(&obj.attrib, &obj.shapes, &obj.materials, &warnings, &error, &in, &reader, false, false)) {
+    const std::string msg = error.substr(0, error.find('\n'));
     throw InputError(path, line_in_message(msg), "tinyobjloader cannot parse it: " + msg);
   }
-  return reader;
+  return obj;
 }
 
-void check_vertices_finite(const tinyobj::attrib_t& attrib, const ObjScan& scan, const std::string& path) {
+// Embree intersects in single precision, forming products of up to three
+// coordinate differences: (2e12)^3 = 8e36 stays below FLT_MAX (3.4e38), and
+// the scene's size and areas stay far from overflow in double.
+constexpr double kMaxCoordinate = 1e12;
+
+void check_vertices(const tinyobj::attrib_t& attrib, const ObjScan& scan, const std::string& path) {
   for (std::size_t i = 0; i < attrib.vertices.size(); ++i) {
-    if (std::isfinite(double(attrib.vertices[i]))) continue;
+    const double c = double(attrib.vertices[i]);
+    if (std::isfinite(c) && std::abs(c) <= kMaxCoordinate) continue;
     const std::size_t v = i / 3;
     const int line = v < scan.vertex_lines.size() ? scan.vertex_lines[v] : 0;
+    if (!std::isfinite(c))
+      throw InputError(path, line,
+                       fmt::format("vertex {} has a non-finite {} coordinate ({})", v + 1, "xyz"[i % 3], shown(c)));
     throw InputError(path, line,
-                     fmt::format("vertex {} has a non-finite {} coordinate ({})", v + 1, "xyz"[i % 3],
-                                 double(attrib.vertices[i])));
+                     fmt::format("vertex {} has a {} coordinate of {:.6g}, beyond the {:.0e} that single-precision "
+                                 "ray tracing can take",
+                                 v + 1, "xyz"[i % 3], c, kMaxCoordinate));
   }
 }
 
@@ -486,9 +695,9 @@ int default_material(Scene& scene, int& index, const std::string& path, int line
   return index;
 }
 
-void add_faces(const tinyobj::ObjReader& reader, const ObjScan& scan, FaceSink& sink) {
+void add_faces(const ParsedObj& obj, const ObjScan& scan, FaceSink& sink) {
   int face = 0, grey = -1;
-  for (const auto& shape : reader.GetShapes()) {
+  for (const auto& shape : obj.shapes) {
     const tinyobj::mesh_t& mesh = shape.mesh;
     std::size_t first = 0;
     for (std::size_t f = 0; f < mesh.num_face_vertices.size(); ++f, ++face) {
@@ -496,7 +705,7 @@ void add_faces(const tinyobj::ObjReader& reader, const ObjScan& scan, FaceSink& 
       const int line = scan.face_lines[std::size_t(face)];
       int material = mesh.material_ids[f];
       if (material < 0) material = default_material(sink.scene, grey, sink.path, line, sink.warnings);
-      sink.add(face_positions(reader.GetAttrib(), mesh, first, count, sink.path, line), material, face, line);
+      sink.add(face_positions(obj.attrib, mesh, first, count, sink.path, line), material, face, line);
       first += std::size_t(count);
     }
   }
@@ -506,18 +715,18 @@ void add_faces(const tinyobj::ObjReader& reader, const ObjScan& scan, FaceSink& 
 
 Scene load_obj(const std::string& path, const LoadOptions& options, std::vector<std::string>* warnings) {
   std::string text;
-  if (!read_text(path, &text))
+  if (!read_text_file(path, &text))
     throw InputError(path, 0, fmt::format("cannot read OBJ file: {}", std::strerror(errno)));
   const ObjScan scan = scan_obj(text, path);
-  const std::vector<MtlEntry> entries = scan_libraries(scan, path, warnings);
-  const tinyobj::ObjReader reader = parse_with_tinyobj(path);
-  check_vertices_finite(reader.GetAttrib(), scan, path);
-  check_usemtl(scan, reader.GetMaterials(), path);
+  const Libraries libs = scan_libraries(scan, path, warnings);
+  const ParsedObj obj = parse_with_tinyobj(scan.text, libs, path);
+  check_vertices(obj.attrib, scan, path);
+  check_usemtl(scan, obj.materials, path);
 
   Scene scene;
   scene.path = path;
-  scene.materials = convert_materials(reader.GetMaterials(), entries);
-  const std::size_t faces = count_faces(reader.GetShapes());
+  scene.materials = convert_materials(obj.materials, libs.entries, path);
+  const std::size_t faces = count_faces(obj.shapes);
   if (faces == 0) throw InputError(path, 0, "OBJ has no faces (no `f` lines): nothing to light");
   if (faces != scan.face_lines.size())
     throw InputError(path, 0,
@@ -526,11 +735,11 @@ Scene load_obj(const std::string& path, const LoadOptions& options, std::vector<
                                  faces, scan.face_lines.size()));
   scene.obj_face_count = int(faces);
   // Tolerances scale with the scene, so the bounds come first: all vertices.
-  const auto& v = reader.GetAttrib().vertices;
+  const auto& v = obj.attrib.vertices;
   for (std::size_t i = 0; i + 2 < v.size(); i += 3)
     scene.bounds.extend(Vec3(double(v[i]), double(v[i + 1]), double(v[i + 2])));
   FaceSink sink{scene, path, SceneTolerances::of(scene), options, warnings};
-  add_faces(reader, scan, sink);
+  add_faces(obj, scan, sink);
   if (scene.polygons.empty())
     throw InputError(path, 0, fmt::format("all {} faces have zero area: nothing to light", faces));
   scene.finalize();

@@ -16,10 +16,13 @@ struct LoadOptions {
 };
 
 /// Loads an OBJ (and the MTL files it names) into planar polygons. Throws
-/// InputError ("FILE:LINE: what is wrong") on: a missing OBJ or MTL, an
-/// unknown material, NaN/Inf coordinates, a face with fewer than 3 distinct
-/// vertices, a non-planar face beyond tolerance, Kd outside [0, 1), negative
-/// or non-finite Ke. Zero-area faces are skipped with a warning; slightly
+/// InputError ("FILE:LINE: what is wrong") on: a missing or unreadable OBJ or
+/// MTL (a folder included), a NUL byte, a number with an exponent of more
+/// than 9 digits, an unknown material, NaN/Inf or malformed coordinates,
+/// coordinates beyond 1e12 in magnitude, malformed face indices, a face with
+/// fewer than 3 distinct vertices or more than 255, a non-planar face beyond
+/// tolerance, Kd outside [0, 1), negative, non-finite or beyond-float Ke. The
+/// `vw` and `t` extensions are ignored. Zero-area faces are skipped with a warning; slightly
 /// non-planar ones are split into triangles with a warning. Warnings go to
 /// the log and to `warnings` when given.
 Scene load_obj(const std::string& path, const LoadOptions& options = {},
