@@ -59,6 +59,7 @@ struct Link {
   const Node* source;
   double factor;      // exact unoccluded factor from the receiver's centroid
   double visibility;  // fraction of the shadow rays that got through
+  bool occludable = false;  // visibility came from rays (something may block)
 };
 
 struct Node {
@@ -80,7 +81,7 @@ struct Node {
   std::once_flag split_once;
   std::atomic<bool> split_done{false};
   bool splittable = false;      // above the size floor of the BF oracle
-  bool straddle_splittable = false;  // above the finer floor for plane crossings
+  bool straddle_splittable = false;  // may split for plane crossings (the same floor for now)
 
   bool leaf() const { return !split_done.load(std::memory_order_acquire); }
 };
@@ -316,9 +317,31 @@ bool may_block(const Context& c, const Node& p, const Node& q, const std::vector
   return false;
 }
 
+/// Kernel-weighted fraction of `samples` rays from x (normal n) to random
+/// points of q that get through.
+double point_visibility(const Context& c, const Vec3& x, const Vec3& n, const Node& q, std::uint64_t seed) {
+  const int samples = std::max(1, c.opt.visibility_samples);
+  Rng rng(seed);
+  const Vec3& nq = c.normal(q);
+  double seen = 0, total = 0;
+  for (int s = 0; s < samples; ++s) {
+    const Vec3 b = random_point(q, rng);
+    const Vec3 d = b - x;
+    const double r2 = dot(d, d);
+    const double w = r2 > 0 ? std::max(0.0, dot(n, d)) * std::max(0.0, -dot(nq, d)) / (r2 * r2) : 0.0;
+    if (!(w > 0)) continue;
+    total += w;
+    if (!c.vis.occluded(x, b)) seen += w;
+  }
+  return total > 0 ? seen / total : 1.0;
+}
+
+bool occludable(const Context& c, const Node& p, const Node& q, PairClass cls) {
+  return cls != PairClass::unoccluded && may_block(c, p, q, c.pairs.occluders(q.polygon, p.polygon));
+}
+
 double visibility(const Context& c, const Node& p, const Node& q, PairClass cls) {
-  if (cls == PairClass::unoccluded) return 1.0;
-  if (!may_block(c, p, q, c.pairs.occluders(q.polygon, p.polygon))) return 1.0;
+  if (!occludable(c, p, q, cls)) return 1.0;
   // Kernel-weighted: a ray between close points, which carry most of the
   // exchange, counts more than one between far corners (an unweighted
   // fraction darkens contact regions, where the close pairs are visible).
@@ -393,7 +416,7 @@ void refine(Context& c, Node& p, Node& q, PairClass cls) {
       return;
     }
   }
-  p.links.push_back({&q, f, v});
+  p.links.push_back({&q, f, v, occludable(c, p, q, cls)});
 }
 
 template <class F>
@@ -455,7 +478,7 @@ void flatten(const Context& c, Hierarchy& h) {
         const double f = n == &leaf ? l.factor
                                     : point_front_form_factor(leaf.centroid, c.normal(leaf), l.source->corner,
                                                               c.normal(*l.source));
-        if (f > 0 && l.visibility > 0) leaf.flat.push_back({l.source, f, l.visibility});
+        if (f > 0 && l.visibility > 0) leaf.flat.push_back({l.source, f, l.visibility, l.occludable});
       }
   });
 }
@@ -618,12 +641,17 @@ SolveResult solve_hierarchical(const Scene& scene, Mesh& mesh, const Visibility&
     // direction depends on that triangle, and the limits need not sum to the
     // closure of a room (a furnace corner gets 0.984 instead of 1).
     x = x + (leaf->centroid - x) * 1e-6;
+    // Where something may block a link, the vertex casts its own rays: the
+    // element-to-element fraction would carry the shadow of the part of a
+    // leaf under a box to the vertex beside it (a dark band along contacts).
     RgbD hi;
     for (const Node* n = leaf; n; n = n->parent)
       for (const Link& l : n->links) {
-        if (l.visibility == 0) continue;
         const double f = point_front_form_factor(x, nrm, l.source->corner, c.normal(*l.source));
-        hi += l.source->reflected * (f * l.visibility);
+        if (!(f > 0)) continue;
+        const double vis = l.occludable ? point_visibility(c, x, nrm, *l.source, hash_ids(v, l.source->key, 0x7e47))
+                                        : l.visibility;
+        hi += l.source->reflected * (f * vis);
       }
     indirect[v] = hi;
   });
