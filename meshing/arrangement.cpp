@@ -8,7 +8,10 @@
 #include <CGAL/Exact_predicates_exact_constructions_kernel.h>
 
 #include <algorithm>
+#include <array>
+#include <iterator>
 #include <map>
+#include <numeric>
 #include <set>
 
 #include "geometry/polygon.h"
@@ -96,6 +99,145 @@ std::vector<LabeledSegment2> weld_traces(std::span<const Vec2> boundary,
   return out;
 }
 
+// ---- One line computed twice --------------------------------------------------
+//
+// Traces that lie along one line within tol and overlap are one shadow
+// boundary computed twice with different rounding: collinear edges of two
+// occluders, two lights sharing an edge, a trace running along the
+// receiver's own edge. Kept apart, two such segments an ulp or two apart are
+// distinct lines to the exact arrangement; as constraints each encroaches
+// on the other all along its length, and the Delaunay refinement splits
+// both until it runs out of its vertex budget, leaving triangles whose
+// corners round onto one line (zero area in double). Each such group
+// becomes the union of its members along one line, split where the
+// strongest kind covering it changes; parts along the receiver's boundary
+// are dropped (the boundary is an edge already).
+
+struct LineItem {
+  Vec2 a, b;
+  int kind = kBoundary;  // kBoundary for the receiver's own edges
+};
+
+std::size_t find_root(std::vector<std::size_t>& parent, std::size_t i) {
+  while (parent[i] != i) i = parent[i] = parent[parent[i]];
+  return i;
+}
+
+double line_distance(const Vec2& a, const Vec2& b, const Vec2& p) {
+  const Vec2 d = b - a;
+  const double len = length(d);
+  return len > 0 ? std::abs(cross(d, p - a)) / len : length(p - a);
+}
+
+/// Both segments lie on each other's line within tol, and overlap or touch.
+bool same_line(const LineItem& s, const LineItem& t, double tol) {
+  if (std::max(line_distance(s.a, s.b, t.a), line_distance(s.a, s.b, t.b)) > tol) return false;
+  if (std::max(line_distance(t.a, t.b, s.a), line_distance(t.a, t.b, s.b)) > tol) return false;
+  const Vec2 d = s.b - s.a;
+  const double len = length(d);
+  if (!(len > 0)) return false;
+  const double ta = dot(t.a - s.a, d) / len, tb = dot(t.b - s.a, d) / len;
+  return std::max(ta, tb) >= -tol && std::min(ta, tb) <= len + tol;
+}
+
+/// One group: the union of its members along the longest one's line; each
+/// stretch gets the strongest kind among the members covering it.
+void merge_group(const std::vector<LineItem>& items, const std::vector<std::size_t>& group, double tol,
+                 std::vector<LabeledSegment2>& out) {
+  std::size_t longest = group[0];
+  for (std::size_t i : group)
+    if (length(items[i].b - items[i].a) > length(items[longest].b - items[longest].a)) longest = i;
+  const Vec2 o = items[longest].a;
+  const Vec2 d = (items[longest].b - o) * (1.0 / length(items[longest].b - o));
+  struct Span {
+    double t0, t1;
+    int kind;
+  };
+  std::vector<Span> spans;
+  std::vector<double> cuts;
+  for (std::size_t i : group) {
+    double t0 = dot(items[i].a - o, d), t1 = dot(items[i].b - o, d);
+    if (t0 > t1) std::swap(t0, t1);
+    spans.push_back({t0, t1, items[i].kind});
+    cuts.push_back(t0);
+    cuts.push_back(t1);
+  }
+  // Cuts closer than tol are one point (the first of them), and every span
+  // end moves to its cut, so the stretches between cuts are either wholly
+  // covered by a span or not at all.
+  std::sort(cuts.begin(), cuts.end());
+  std::vector<double> kept;
+  for (double c : cuts)
+    if (kept.empty() || c - kept.back() > tol) kept.push_back(c);
+  const auto snap = [&](double t) {
+    // The representative of t's cluster: the last kept cut at or below it.
+    return *std::prev(std::upper_bound(kept.begin(), kept.end(), t));
+  };
+  for (Span& s : spans) s.t0 = snap(s.t0), s.t1 = snap(s.t1);
+  int run_kind = -1;
+  double run_start = 0;
+  const auto flush = [&](double end) {
+    if (run_kind >= 0 && run_kind != kBoundary)
+      out.push_back({o + d * run_start, o + d * end, std::uint8_t(run_kind)});
+    run_kind = -1;
+  };
+  for (std::size_t k = 0; k + 1 < kept.size(); ++k) {
+    // -1: a gap; kBoundary: along the receiver's edge (dropped); else the strongest kind.
+    int kind = -1;
+    bool on_boundary = false;
+    for (const Span& s : spans) {
+      if (!(s.t0 <= kept[k] && s.t1 >= kept[k + 1])) continue;
+      on_boundary = on_boundary || s.kind == kBoundary;
+      kind = kind < 0 ? s.kind : std::min(kind, s.kind);
+    }
+    if (on_boundary) kind = kBoundary;
+    if (kind != run_kind) {
+      flush(kept[k]);
+      run_kind = kind;
+      run_start = kept[k];
+    }
+  }
+  if (!kept.empty()) flush(kept.back());
+}
+
+/// Replaces every group of traces lying along one line (with each other or
+/// with a boundary edge) by its union (see above); other traces pass as they are.
+std::vector<LabeledSegment2> merge_collinear(std::span<const Vec2> boundary, std::span<const LabeledSegment2> traces,
+                                             double tol) {
+  std::vector<LineItem> items;
+  for (std::size_t i = 0; i < boundary.size(); ++i) items.push_back({boundary[i], boundary[(i + 1) % boundary.size()]});
+  const std::size_t first_trace = items.size();
+  for (const auto& t : traces) items.push_back({t.a, t.b, t.kind});
+  const std::size_t n = items.size();
+  // Bounding boxes grown by tol reject most pairs before the line tests.
+  std::vector<std::array<double, 4>> box(n);
+  for (std::size_t i = 0; i < n; ++i)
+    box[i] = {std::min(items[i].a.x, items[i].b.x) - tol, std::min(items[i].a.y, items[i].b.y) - tol,
+              std::max(items[i].a.x, items[i].b.x) + tol, std::max(items[i].a.y, items[i].b.y) + tol};
+  std::vector<std::size_t> parent(n);
+  std::iota(parent.begin(), parent.end(), 0);
+  std::vector<char> grouped(n, 0);
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t j = std::max(i + 1, first_trace); j < n; ++j) {
+      if (box[i][0] > box[j][2] || box[j][0] > box[i][2] || box[i][1] > box[j][3] || box[j][1] > box[i][3]) continue;
+      if (!same_line(items[i], items[j], tol)) continue;
+      const std::size_t ri = find_root(parent, i), rj = find_root(parent, j);
+      parent[std::max(ri, rj)] = std::min(ri, rj);
+      grouped[i] = grouped[j] = 1;
+    }
+  std::vector<LabeledSegment2> out;
+  std::map<std::size_t, std::vector<std::size_t>> groups;  // ordered: output independent of anything but input
+  for (std::size_t i = 0; i < n; ++i) {
+    if (grouped[i]) {
+      groups[find_root(parent, i)].push_back(i);
+    } else if (i >= first_trace) {
+      out.push_back(traces[i - first_trace]);
+    }
+  }
+  for (const auto& [root, group] : groups) merge_group(items, group, tol, out);
+  return out;
+}
+
 /// Union-find representatives of arrangement vertices joined by edges shorter than tol.
 struct Collapse {
   std::map<std::pair<double, double>, Vec2> rep;
@@ -111,7 +253,8 @@ ReceiverArrangement build_receiver_arrangement(std::span<const Vec2> boundary,
                                                std::span<const LabeledSegment2> traces, double tol) {
   ReceiverArrangement out;
   out.input_segments = traces.size();
-  const auto welded = weld_traces(boundary, traces, tol, out.dropped_segments);
+  const auto merged = merge_collinear(boundary, traces, tol);
+  const auto welded = weld_traces(boundary, merged, tol, out.dropped_segments);
   const auto curves = make_curves(boundary, welded, out.dropped_segments);
   Arrangement arr;
   CGAL::insert(arr, curves.begin(), curves.end());

@@ -6,7 +6,10 @@
 #include <CGAL/Delaunay_mesh_face_base_2.h>
 #include <CGAL/Delaunay_mesh_size_criteria_2.h>
 #include <CGAL/Delaunay_mesh_vertex_base_2.h>
-#include <CGAL/Delaunay_mesher_2.h>
+// The levels of CGAL's Delaunay_mesher_2, in the order it includes them.
+#include <CGAL/Mesh_2/Refine_edges_with_clusters.h>
+#include <CGAL/Mesh_2/Refine_edges_visitor.h>
+#include <CGAL/Mesh_2/Refine_faces.h>
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/Triangulation_vertex_base_with_info_2.h>
 
@@ -39,6 +42,106 @@ using Face = CDT::Face_handle;
 using Vertex = CDT::Vertex_handle;
 
 constexpr std::uint8_t kBoundary = 3;
+
+// ---- Delaunay refinement with a floor -------------------------------------------
+//
+// Ruppert/Chew refinement (CGAL's Delaunay_mesher_2) splits every
+// constrained edge that a vertex encroaches (lies in its diametral circle),
+// however short the edge gets. Two constraints closer than max_edge encroach
+// on each other all along their length, so the edges are split down to
+// their distance: L / d vertices. Shadow boundaries come that close wherever
+// a penumbra is thin (an occluder edge just above the receiver, a sliver
+// occluder, edges of neighbouring occluders nearly in line), and a polygon
+// of aspect 1e4 is its own such pair; the refinement then ran into its
+// vertex budget (tens of thousands of vertices per polygon). Here a
+// constrained edge shorter than the floor counts as conforming: it is not
+// split, and a circumcentre that would encroach on it is not inserted (its
+// face is left as it is, as CGAL's Delaunay_mesher_no_edge_refinement_2 does
+// for every edge). Above the floor the refinement is CGAL's, clusters of
+// small input angles included.
+
+/// Gabriel's test, with constrained edges shorter than `min_length` always conforming.
+template <class Tr>
+struct GabrielAboveFloor {
+  using Gabriel = CGAL::Mesh_2::Is_locally_conforming_Gabriel<Tr>;
+  using Vertex_handle = typename Tr::Vertex_handle;
+  using Face_handle = typename Tr::Face_handle;
+  using Point = typename Tr::Point;
+  double min_length2 = 0;
+
+  bool short_edge(const Vertex_handle& a, const Vertex_handle& b) const {
+    return CGAL::to_double(CGAL::squared_distance(a->point(), b->point())) < min_length2;
+  }
+  bool operator()(const Tr& tr, const Face_handle& f, int i) const {
+    return short_edge(f->vertex(tr.cw(i)), f->vertex(tr.ccw(i))) || Gabriel()(tr, f, i);
+  }
+  bool operator()(const Tr& tr, const Vertex_handle& a, const Vertex_handle& b) const {
+    return short_edge(a, b) || Gabriel()(tr, a, b);
+  }
+  bool operator()(const Tr& tr, const Face_handle& f, int i, const Point& p) const {
+    return short_edge(f->vertex(tr.cw(i)), f->vertex(tr.ccw(i))) || Gabriel()(tr, f, i, p);
+  }
+  bool operator()(const Tr& tr, const Vertex_handle& a, const Vertex_handle& b, const Point& p) const {
+    return short_edge(a, b) || Gabriel()(tr, a, b, p);
+  }
+};
+
+/// CGAL's edge level (with clusters) that drops the face of a refinement
+/// point encroaching on a constrained edge below the floor, or landing on an
+/// existing vertex or outside the domain (which would insert nothing, or
+/// nothing that helps, and leave the face to be picked again).
+template <class Tr>
+class EdgesAboveFloor : public CGAL::Mesh_2::Refine_edges_base_with_clusters<Tr, GabrielAboveFloor<Tr>> {
+  using Super = CGAL::Mesh_2::Refine_edges_base_with_clusters<Tr, GabrielAboveFloor<Tr>>;
+  using Zone = typename CGAL::Triangulation_mesher_level_traits_2<Tr>::Zone;
+
+ public:
+  EdgesAboveFloor(Tr& tr, CGAL::Mesh_2::Clusters<Tr>& clusters) : Super(tr, clusters) {}
+  void set_floor(double min_length) { this->is_locally_conform.min_length2 = min_length * min_length; }
+
+  CGAL::Mesher_level_conflict_status test_point_conflict_from_superior_impl(const typename Tr::Point& p, Zone& z) {
+    const GabrielAboveFloor<Tr>& c = this->is_locally_conform;
+    for (const auto& [f, i] : z.boundary_edges)
+      if (f->is_constrained(i) && c.short_edge(f->vertex(this->tr.cw(i)), f->vertex(this->tr.ccw(i))) &&
+          !typename GabrielAboveFloor<Tr>::Gabriel()(this->tr, f, i, p))
+        return CGAL::CONFLICT_AND_ELEMENT_SHOULD_BE_DROPPED;
+    const CGAL::Mesher_level_conflict_status status = Super::test_point_conflict_from_superior_impl(p, z);
+    if (status != CGAL::NO_CONFLICT) return status;
+    if (z.locate_type == Tr::VERTEX || !z.fh->is_in_domain()) return CGAL::CONFLICT_AND_ELEMENT_SHOULD_BE_DROPPED;
+    return status;
+  }
+};
+
+/// Delaunay_mesher_2's levels and step-by-step driver, with the edge level above.
+class FloorMesher {
+  using Edges = CGAL::Mesh_2::Refine_edges_with_clusters<CDT, GabrielAboveFloor<CDT>, EdgesAboveFloor<CDT>>;
+  using Faces = CGAL::Mesh_2::Refine_faces<CDT, Criteria, Edges>;
+
+ public:
+  /// The domain (Face::is_in_domain) must be marked before.
+  FloorMesher(CDT& cdt, const Criteria& criteria, double min_length)
+      : criteria_(criteria),
+        clusters_(cdt),
+        edges_(cdt, clusters_, null_level_),
+        faces_(cdt, criteria_, edges_),
+        visitor_(faces_, edges_, null_visitor_) {
+    edges_.set_floor(min_length);
+    clusters_.create_clusters();
+    edges_.scan_triangulation();
+    faces_.scan_triangulation();
+  }
+  bool done() { return faces_.is_algorithm_done(); }
+  void step() { faces_.try_to_insert_one_point(visitor_); }
+
+ private:
+  Criteria criteria_;
+  CGAL::Null_mesher_level null_level_;
+  CGAL::Null_mesh_visitor null_visitor_;
+  CGAL::Mesh_2::Clusters<CDT> clusters_;
+  Edges edges_;
+  Faces faces_;
+  CGAL::Mesh_2::Refine_edges_visitor_from_faces<Faces> visitor_;
+};
 
 Point to_cgal(const Vec2& p) { return {p.x, p.y}; }
 
@@ -87,15 +190,16 @@ class Builder {
     return b >= 0 ? in_.boundary[std::size_t(b)] : in_.frame.to_world({v->point().x(), v->point().y()});
   }
 
-  /// Delaunay refinement, step by step so a runaway (tiny input features
-  /// cascading) stops at a vertex budget instead of hanging: 64 times the
-  /// vertices a uniform mesh of the polygon needs, plus a floor.
+  /// Delaunay refinement down to a floor of max_edge / 64 (six halvings:
+  /// finer input features are kept as they are, not graded down to), step
+  /// by step so a runaway stops at a vertex budget instead of hanging: 64
+  /// times the vertices a uniform mesh of the polygon needs, plus a floor.
   void refine() {
     const double s = std::sin(in_.min_angle_deg * 3.14159265358979323846 / 180.0);
-    CGAL::Delaunay_mesher_2<CDT, Criteria> mesher(cdt_, Criteria(s * s, in_.max_edge));
     // No seeds: faces reachable from infinity without crossing a constraint
     // are outside; the polygon is refined.
-    mesher.init();
+    mark_domain(cdt_);
+    FloorMesher mesher(cdt_, Criteria(s * s, in_.max_edge), in_.max_edge / 64);
     const double area = std::abs(signed_area(loop_));
     const std::size_t budget =
         std::size_t(64.0 * area / (0.43 * in_.max_edge * in_.max_edge)) + 64 * cdt_.number_of_vertices() + 10000;
@@ -103,12 +207,12 @@ class Builder {
     // existing vertex near a nearly degenerate face) can cycle forever: the
     // refinement also stops after 4096 steps in a row without a new vertex.
     std::size_t stalled = 0, last = cdt_.number_of_vertices();
-    while (!mesher.is_refinement_done()) {
+    while (!mesher.done()) {
       if (cdt_.number_of_vertices() > budget || stalled > 4096) {
         truncated_ = true;
         break;
       }
-      mesher.step_by_step_refine_mesh();
+      mesher.step();
       const std::size_t now = cdt_.number_of_vertices();
       stalled = now == last ? stalled + 1 : 0;
       last = now;
