@@ -19,7 +19,7 @@ if(CCACHE_PROGRAM)
 endif()
 
 # Order matters: CGAL appends its own Find modules to CMAKE_MODULE_PATH, so
-# everything that has a CONFIG package is found first (TOOLCHAIN.md pitfall 1).
+# everything that has a CONFIG package is found first (CGAL's FindOpenMesh fails).
 find_package(TBB CONFIG REQUIRED)
 find_package(embree 3 REQUIRED)
 find_package(OpenMesh CONFIG REQUIRED)
@@ -34,40 +34,61 @@ find_package(CGAL REQUIRED)
 
 set(PENUMBRA_WARNINGS -Wall -Wextra -Wpedantic -Wdouble-promotion -Wfloat-conversion)
 
-# --- core library: everything but meshing --------------------------------------
-file(GLOB_RECURSE PENUMBRA_CORE_SOURCES CONFIGURE_DEPENDS
-  ${CMAKE_SOURCE_DIR}/src/*.cpp)
-list(FILTER PENUMBRA_CORE_SOURCES EXCLUDE REGEX "/src/(cli|pipeline)/")
-add_library(penumbra_core STATIC ${PENUMBRA_CORE_SOURCES})
-target_include_directories(penumbra_core PUBLIC ${CMAKE_SOURCE_DIR}/src)
-target_compile_options(penumbra_core PRIVATE ${PENUMBRA_WARNINGS})
-target_compile_definitions(penumbra_core PUBLIC PENUMBRA_VERSION="${PROJECT_VERSION}")
-target_link_libraries(penumbra_core
-  PUBLIC TBB::tbb fmt::fmt
-  PRIVATE embree OpenEXR::OpenEXR PNG::PNG nlohmann_json::nlohmann_json
-          tinyobjloader::tinyobjloader_double)
+# --- the modules ----------------------------------------------------------------
+# One folder, one static library. Each folder's CMakeLists.txt names the
+# modules it may use; the link lines follow that order and
+# penumbra_check_includes refuses, at configure time, a source that includes
+# a header of a module outside its dependencies:
+#
+#   util <- geometry <- scene <- visibility <- radiosity <- meshing <- pipeline <- cli
+#   io (geometry, util) and render (io, scene, visibility) beside.
+set(PENUMBRA_MODULES util geometry scene visibility radiosity meshing io render pipeline)
 
-# --- meshing library: the only place that includes CGAL ------------------------
-file(GLOB_RECURSE PENUMBRA_MESHING_SOURCES CONFIGURE_DEPENDS
-  ${CMAKE_SOURCE_DIR}/meshing/*.cpp)
-add_library(penumbra_meshing STATIC ${PENUMBRA_MESHING_SOURCES})
-target_include_directories(penumbra_meshing PUBLIC ${CMAKE_SOURCE_DIR})
-target_compile_options(penumbra_meshing PRIVATE ${PENUMBRA_WARNINGS})
-target_link_libraries(penumbra_meshing PUBLIC penumbra_core PRIVATE CGAL::CGAL)
+# penumbra_module(NAME DIR DEPENDS m... [PRIVATE_LIBS lib...] [PUBLIC_LIBS lib...])
+# makes penumbra_NAME from DIR/*.cpp, linking the modules it depends on.
+function(penumbra_module name dir)
+  cmake_parse_arguments(M "" "" "DEPENDS;PRIVATE_LIBS;PUBLIC_LIBS" ${ARGN})
+  file(GLOB sources CONFIGURE_DEPENDS ${dir}/*.cpp)
+  add_library(penumbra_${name} STATIC ${sources})
+  target_compile_options(penumbra_${name} PRIVATE ${PENUMBRA_WARNINGS})
+  set(allowed ${name})
+  foreach(dep ${M_DEPENDS})
+    target_link_libraries(penumbra_${name} PUBLIC penumbra_${dep})
+    get_property(closure GLOBAL PROPERTY PENUMBRA_CLOSURE_${dep})
+    list(APPEND allowed ${closure})
+  endforeach()
+  list(REMOVE_DUPLICATES allowed)
+  set_property(GLOBAL PROPERTY PENUMBRA_CLOSURE_${name} ${allowed})
+  target_link_libraries(penumbra_${name} PUBLIC ${M_PUBLIC_LIBS} PRIVATE ${M_PRIVATE_LIBS})
+  file(GLOB headers ${dir}/*.h)
+  penumbra_check_includes(${name} "${allowed}" ${sources} ${headers})
+endfunction()
 
-# --- the pipeline: stages strung together, shared by the CLI, tests and benchmarks
-file(GLOB PENUMBRA_PIPELINE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/pipeline/*.cpp)
-add_library(penumbra_pipeline STATIC ${PENUMBRA_PIPELINE_SOURCES})
-target_compile_options(penumbra_pipeline PRIVATE ${PENUMBRA_WARNINGS})
-target_link_libraries(penumbra_pipeline PUBLIC penumbra_meshing penumbra_core
-                      PRIVATE nlohmann_json::nlohmann_json)
+# Fails the configure step when one of `files` includes "M/..." for a module
+# M that is not in `allowed`.
+function(penumbra_check_includes name allowed)
+  foreach(f ${ARGN})
+    file(STRINGS ${f} lines REGEX "^#include \"[a-z]+/")
+    foreach(line ${lines})
+      string(REGEX REPLACE "^#include \"([a-z]+)/.*" "\\1" used "${line}")
+      if(used IN_LIST PENUMBRA_MODULES AND NOT used IN_LIST allowed)
+        message(FATAL_ERROR "${f}: includes a header of module '${used}', which penumbra_${name} "
+                            "does not depend on (it may use: ${allowed})")
+      endif()
+    endforeach()
+  endforeach()
+endfunction()
 
-# --- the executable -------------------------------------------------------------
-file(GLOB PENUMBRA_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/cli/*.cpp)
-add_executable(penumbra ${PENUMBRA_CLI_SOURCES})
-target_compile_options(penumbra PRIVATE ${PENUMBRA_WARNINGS})
-target_link_libraries(penumbra PRIVATE penumbra_pipeline CLI11::CLI11
-                      nlohmann_json::nlohmann_json)
+add_subdirectory(src/util)
+add_subdirectory(src/geometry)
+add_subdirectory(src/scene)
+add_subdirectory(src/visibility)
+add_subdirectory(src/radiosity)
+add_subdirectory(meshing)
+add_subdirectory(src/io)
+add_subdirectory(src/render)
+add_subdirectory(src/pipeline)
+add_subdirectory(src/cli)
 
 # --- tests ------------------------------------------------------------------------
 if(PENUMBRA_BUILD_TESTS)
@@ -87,7 +108,7 @@ if(PENUMBRA_BUILD_TESTS)
                         nlohmann_json::nlohmann_json)
   add_dependencies(penumbra_tests penumbra)
   # OpenMesh is the independent PLY reader of the interop test; its
-  # Property.hh trips -Wmaybe-uninitialized in GCC 12 (TOOLCHAIN.md pitfall 9).
+  # Property.hh trips -Wmaybe-uninitialized in GCC 12 at -O1 and above.
   set_source_files_properties(${CMAKE_SOURCE_DIR}/tests/test_ply_openmesh.cpp PROPERTIES
     COMPILE_OPTIONS -Wno-maybe-uninitialized)
   gtest_discover_tests(penumbra_tests DISCOVERY_MODE PRE_TEST

@@ -247,6 +247,35 @@ struct Collapse {
   }
 };
 
+/// Short edges: their target is merged into their source (iterated to a
+/// fixed point through the representative map).
+Collapse collapse_short_edges(const Arrangement& arr, double tol) {
+  Collapse collapse;
+  for (auto e = arr.edges_begin(); e != arr.edges_end(); ++e) {
+    const Vec2 a = to_vec(e->source()->point()), b = to_vec(e->target()->point());
+    if (length(b - a) > tol) continue;
+    const Vec2 ra = collapse.find(a), rb = collapse.find(b);
+    if (ra == rb) continue;
+    for (auto& [k, v] : collapse.rep)
+      if (v == rb) v = ra;
+    collapse.rep[{rb.x, rb.y}] = ra;
+    collapse.rep[{b.x, b.y}] = ra;
+  }
+  return collapse;
+}
+
+/// A vertex on the polygon's boundary: one of its incident edges is a
+/// boundary edge.
+bool on_boundary(Arrangement::Vertex_const_handle v) {
+  auto he = v->incident_halfedges(), first = he;
+  do {
+    bool boundary_edge = false;
+    strongest_kind(he, boundary_edge);
+    if (boundary_edge) return true;
+  } while (++he != first);
+  return false;
+}
+
 }  // namespace
 
 ReceiverArrangement build_receiver_arrangement(std::span<const Vec2> boundary,
@@ -261,19 +290,7 @@ ReceiverArrangement build_receiver_arrangement(std::span<const Vec2> boundary,
   out.vertices = arr.number_of_vertices();
   out.faces = arr.number_of_faces();
 
-  // Short edges: their target is merged into their source (iterated to a
-  // fixed point through the representative map).
-  Collapse collapse;
-  for (auto e = arr.edges_begin(); e != arr.edges_end(); ++e) {
-    const Vec2 a = to_vec(e->source()->point()), b = to_vec(e->target()->point());
-    if (length(b - a) > tol) continue;
-    const Vec2 ra = collapse.find(a), rb = collapse.find(b);
-    if (ra == rb) continue;
-    for (auto& [k, v] : collapse.rep)
-      if (v == rb) v = ra;
-    collapse.rep[{rb.x, rb.y}] = ra;
-    collapse.rep[{b.x, b.y}] = ra;
-  }
+  const Collapse collapse = collapse_short_edges(arr, tol);
   std::set<std::array<double, 4>> emitted;
   const auto is_stub = [&](const Arrangement::Halfedge_handle& e) {
     const double len = length(to_vec(e->target()->point()) - to_vec(e->source()->point()));
@@ -295,17 +312,9 @@ ReceiverArrangement build_receiver_arrangement(std::span<const Vec2> boundary,
     if (!point_in_polygon(boundary, (a + b) * 0.5)) continue;
     out.edges.push_back({a, b, std::uint8_t(kind)});
     for (auto v : {e->source(), e->target()}) {
-      // A vertex on the boundary: one of its incident edges is a boundary edge.
-      auto he = v->incident_halfedges(), first = he;
-      do {
-        bool b_edge = false;
-        strongest_kind(he, b_edge);
-        if (b_edge) {
-          const Vec2 p = collapse.find(to_vec(v->point()));
-          if (on_boundary_points.insert({p.x, p.y}).second) out.boundary_points.push_back(p);
-          break;
-        }
-      } while (++he != first);
+      if (!on_boundary(v)) continue;
+      const Vec2 p = collapse.find(to_vec(v->point()));
+      if (on_boundary_points.insert({p.x, p.y}).second) out.boundary_points.push_back(p);
     }
   }
   return out;

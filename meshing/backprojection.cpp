@@ -23,7 +23,7 @@
 #include <vector>
 
 #include "geometry/polygon.h"
-#include "meshing/discontinuity.h"
+#include "meshing/backprojection.h"
 #include "radiosity/form_factor.h"
 #include "scene/scene.h"
 
@@ -32,7 +32,7 @@ namespace {
 
 // Predicates on double input (hull, containment) are exact with EPICK; the
 // Boolean operations construct intersection points and need EPECK
-// (TOOLCHAIN.md pitfall 6). Neither leaves this file.
+// (CGAL's Boolean operations require exact constructions). Neither leaves this file.
 using Ik = CGAL::Exact_predicates_inexact_constructions_kernel;
 using Ek = CGAL::Exact_predicates_exact_constructions_kernel;
 using ExactPolygon = CGAL::Polygon_2<Ek>;

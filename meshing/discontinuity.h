@@ -13,7 +13,7 @@ namespace penumbra {
 struct Scene;
 class Visibility;
 
-/// Order of the discontinuity a traced segment carries (DESIGN.md §7).
+/// Order of the discontinuity a traced segment carries: which derivative of the light jumps.
 enum class DiscontinuityKind : std::uint8_t {
   d0 = 0,  // value jumps: contact of an occluder with the receiver
   d1 = 1,  // first derivative jumps: light edge parallel to occluder edge
@@ -62,17 +62,5 @@ struct EventOptions {
 std::vector<TracedSegment> trace_events(const Scene& scene, int light, int receiver,
                                         std::span<const int> occluders, const Visibility& vis,
                                         const EventOptions& options = {});
-
-/// The visible part of a light from a point, by backprojection: the light
-/// polygon minus the central projections from p of the occluders onto the
-/// light's plane (exact polygon difference, CGAL EPECK).
-struct VisibleLight {
-  /// Exact form factor from (p, n) to the visible region (front side only).
-  double factor = 0;
-  /// 0: the light is fully hidden, 1: partly visible, 2: fully visible.
-  int visibility_class = 2;
-};
-VisibleLight visible_light_factor(const Scene& scene, const Vec3& p, const Vec3& n, int light,
-                                  std::span<const int> occluders);
 
 }  // namespace penumbra

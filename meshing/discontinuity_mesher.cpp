@@ -5,7 +5,7 @@
 
 #include "meshing/arrangement.h"
 #include "meshing/polygon_mesher.h"
-#include "radiosity/shaft.h"
+#include "visibility/shaft.h"
 #include "scene/scene.h"
 #include "util/log.h"
 
@@ -26,7 +26,7 @@ std::vector<PairJob> partial_pairs(const Scene& scene, const PairTable& pairs) {
 }
 
 void trace_all(const Scene& scene, const Visibility& vis, const std::vector<PairJob>& jobs,
-               const EventOptions& opt, DiscontinuityMesh& out) {
+               const EventOptions& opt, DiscontinuityBoundaries& out) {
   std::vector<std::vector<TracedSegment>> per_job(jobs.size());
   Progress progress("shadow events", jobs.size());
   tbb::parallel_for(std::size_t(0), jobs.size(), [&](std::size_t k) {
@@ -44,10 +44,10 @@ void trace_all(const Scene& scene, const Visibility& vis, const std::vector<Pair
   out.stats.pairs_traced = jobs.size();
 }
 
-/// Arranges each receiver's traces; returns its constraints in 3D and
-/// registers the points where they meet the boundary with the neighbours.
-std::vector<std::vector<KindedSegment>> arrange_all(const Scene& scene, ConformingBoundary& cb,
-                                                    DiscontinuityMesh& out) {
+/// Arranges each receiver's traces into its constraints, in 3D, and the
+/// points where they meet its boundary (for the neighbours to share).
+void arrange_all(const Scene& scene, DiscontinuityBoundaries& out) {
+  const ConformingBoundary cb(scene, conforming_tolerance(scene));  // the welded corners
   const std::size_t n = scene.polygons.size();
   std::vector<ReceiverArrangement> arr(n);
   std::vector<Frame> frames(n);
@@ -62,41 +62,51 @@ std::vector<std::vector<KindedSegment>> arrange_all(const Scene& scene, Conformi
       segs.push_back({frames[r].to_local(t.a), frames[r].to_local(t.b), std::uint8_t(t.kind)});
     arr[r] = build_receiver_arrangement(loop, segs, feature_tolerance(scene));
   });
-  std::vector<std::vector<KindedSegment>> constraints(n);
+  out.constraints.assign(n, {});
   for (std::size_t r = 0; r < n; ++r) {
     for (const auto& e : arr[r].edges) {
-      constraints[r].push_back({frames[r].to_world(e.a), frames[r].to_world(e.b), e.kind});
+      out.constraints[r].push_back({frames[r].to_world(e.a), frames[r].to_world(e.b), e.kind});
       ++out.stats.arrangement_edges[e.kind];
     }
-    for (const Vec2& p : arr[r].boundary_points) cb.add_point(frames[r].to_world(p));
+    for (const Vec2& p : arr[r].boundary_points) out.boundary_points.push_back(frames[r].to_world(p));
     out.stats.arrangement_vertices += arr[r].vertices;
     out.stats.arrangement_faces += arr[r].faces;
   }
-  return constraints;
 }
 
 }  // namespace
 
-DiscontinuityMesh mesh_discontinuity(const Scene& scene, const Visibility& vis, const PairTable& pairs,
-                                     const MeshingOptions& options, const EventOptions& events) {
+DiscontinuityBoundaries trace_boundaries(const Scene& scene, const Visibility& vis, const PairTable& pairs,
+                                         const EventOptions& events) {
+  DiscontinuityBoundaries out;
+  Timer t;
+  trace_all(scene, vis, partial_pairs(scene, pairs), events, out);
+  out.stats.events_s = t.seconds();
+  t.reset();
+  arrange_all(scene, out);
+  out.stats.arrangement_s = t.seconds();
+  return out;
+}
+
+DiscontinuityMesh mesh_boundaries(const Scene& scene, const DiscontinuityBoundaries& boundaries,
+                                  const MeshingOptions& options) {
   MeshingOptions opt = options;
   if (!(opt.max_edge > 0)) opt.max_edge = default_max_edge(scene);
   DiscontinuityMesh out;
+  out.traces = boundaries.traces;
+  out.stats = boundaries.stats;
   Timer t;
-  const auto jobs = partial_pairs(scene, pairs);
-  trace_all(scene, vis, jobs, events, out);
-  out.stats.events_s = t.seconds();
-
-  t.reset();
   ConformingBoundary cb(scene, conforming_tolerance(scene));
   cb.subdivide(opt.max_edge);
-  const auto constraints = arrange_all(scene, cb, out);
-  out.stats.arrangement_s = t.seconds();
-
-  t.reset();
-  out.mesh = mesh_polygons(scene, cb, constraints, opt, &out.meshing, &out.edges);
+  for (const Vec3& p : boundaries.boundary_points) cb.add_point(p);
+  out.mesh = mesh_polygons(scene, cb, boundaries.constraints, opt, &out.meshing, &out.edges);
   out.stats.triangulation_s = t.seconds();
   return out;
+}
+
+DiscontinuityMesh mesh_discontinuity(const Scene& scene, const Visibility& vis, const PairTable& pairs,
+                                     const MeshingOptions& options, const EventOptions& events) {
+  return mesh_boundaries(scene, trace_boundaries(scene, vis, pairs, events), options);
 }
 
 }  // namespace penumbra

@@ -158,11 +158,6 @@ std::vector<Vec3> drop_repeats(std::vector<Vec3> poly, double tol) {
   return out;
 }
 
-/// Vertices meant to coincide in an OBJ file may differ in the 7th digit
-/// (exporters write 6-7 significant digits); the scene's length tolerance is
-/// the floor. Same rule as the conforming mesher's.
-double weld_tolerance(const Scene& scene, double tol) { return std::max(tol, scene.size() * 1e-7); }
-
 std::optional<Context> make_context(const Scene& scene, int light, int receiver,
                                     std::span<const int> occluders) {
   const double tol = SceneTolerances::of(scene).length;
@@ -183,7 +178,7 @@ std::optional<Context> make_context(const Scene& scene, int light, int receiver,
                  R.plane,
                  HalfSpace{L.normal, L.vertices[0]},
                  events::ReceiverClip(R.vertices, tol),
-                 build_topology(scene, occ, weld_tolerance(scene, tol), tol)};
+                 build_topology(scene, occ, SceneTolerances::of(scene).coincident, tol)};
 }
 
 // ---- Critical surfaces --------------------------------------------------------

@@ -66,6 +66,21 @@ struct DiscontinuityStats {
   double events_s = 0, arrangement_s = 0, triangulation_s = 0;
 };
 
+/// The shadow boundaries of a scene, traced and arranged once: meshing them
+/// again (adaptive refinement adds points between passes) reuses them.
+struct DiscontinuityBoundaries {
+  std::vector<std::vector<TracedSegment>> traces;       // per receiver polygon
+  std::vector<std::vector<KindedSegment>> constraints;  // per polygon: the arranged edges
+  std::vector<Vec3> boundary_points;  // where constraints meet polygon boundaries
+  DiscontinuityStats stats;           // events and arrangement (triangulation_s stays 0)
+};
+
+/// Traces the VE/EV critical surfaces and contact edges of every partial
+/// (light, receiver) pair onto the receiver and cuts them, per receiver, into
+/// an exact arrangement.
+DiscontinuityBoundaries trace_boundaries(const Scene& scene, const Visibility& vis, const PairTable& pairs,
+                                         const EventOptions& events = {});
+
 struct DiscontinuityMesh {
   Mesh mesh;
   std::vector<std::vector<TracedSegment>> traces;  // per receiver polygon
@@ -73,6 +88,12 @@ struct DiscontinuityMesh {
   DiscontinuityStats stats;
   MeshingStats meshing;
 };
+
+/// Meshes the boundaries as constrained edges of a refined Delaunay
+/// triangulation per polygon, with options.extra_points, conforming across
+/// shared edges, vertices on D0 edges duplicated per side.
+DiscontinuityMesh mesh_boundaries(const Scene& scene, const DiscontinuityBoundaries& boundaries,
+                                  const MeshingOptions& options);
 
 /// Discontinuity mesh: for every partial (light, receiver) pair the VE/EV
 /// critical surfaces and contact edges are traced onto the receiver, cut into

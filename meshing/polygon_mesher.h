@@ -13,9 +13,8 @@ namespace penumbra {
 
 struct Scene;
 
-/// Tolerance for "this point lies on that edge" when conforming: OBJ
-/// exporters write 6-7 significant digits, so points meant to coincide can
-/// differ by ~1e-7 of the scene; the scene's own length tolerance is the floor.
+/// Tolerance for "this point lies on that edge" when conforming: the
+/// scene's `coincident` tolerance (OBJ files write 6-7 significant digits).
 double conforming_tolerance(const Scene& scene);
 
 /// Smallest shadow feature the discontinuity mesher resolves: trace ends

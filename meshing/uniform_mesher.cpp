@@ -14,9 +14,7 @@ namespace penumbra {
 
 double default_max_edge(const Scene& scene) { return scene.size() / 24.0; }
 
-double conforming_tolerance(const Scene& scene) {
-  return std::max(SceneTolerances::of(scene).length, scene.size() * 1e-7);
-}
+double conforming_tolerance(const Scene& scene) { return SceneTolerances::of(scene).coincident; }
 
 double feature_tolerance(const Scene& scene) {
   return std::max(conforming_tolerance(scene), 1e-5 * scene.size());

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "geometry/polygon.h"
+#include "meshing/backprojection.h"
 #include "meshing/discontinuity.h"
 #include "radiosity/form_factor.h"
 #include "scene/scene.h"

@@ -24,11 +24,12 @@
 #include <set>
 
 #include "direct_truth.h"
+#include "meshing/backprojection.h"
 #include "meshing/discontinuity.h"
 #include "meshing/mesher.h"
 #include "pipeline/pipeline.h"
 #include "radiosity/form_factor.h"
-#include "radiosity/shaft.h"
+#include "visibility/shaft.h"
 #include "test_util.h"
 #include "util/random.h"
 #include "visibility/visibility.h"

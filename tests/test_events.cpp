@@ -13,7 +13,7 @@
 #include "meshing/discontinuity.h"
 #include "meshing/events_internal.h"
 #include "radiosity/form_factor.h"
-#include "radiosity/shaft.h"
+#include "visibility/shaft.h"
 #include "scene/obj_loader.h"
 #include "test_util.h"
 #include "util/random.h"

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Installs the Debian packages Penumbra needs (idempotent). Run as root, or
-# with sudo available. Package list verified in ../shared/TOOLCHAIN.md.
+# with sudo available. The list is every package the CMake build finds.
 set -euo pipefail
 
 PACKAGES=(

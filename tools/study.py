@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The accuracy-versus-time study (issue 4): uniform against discontinuity
+"""The accuracy-versus-time study: uniform against discontinuity
 meshes, solver tolerances and the reference path tracer, per scene.
 
 Two measurements, each against its own truth:

@@ -1,5 +1,5 @@
-// penumbra: the command line (DESIGN.md §4). A thin layer over the pipeline;
-// the only place that turns exceptions into exit codes.
+// penumbra: the command line (README.md, section 'Command line'). A thin layer over
+// the pipeline; the only place that turns exceptions into exit codes.
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
@@ -262,99 +262,133 @@ int cmd_error(const std::string& scene_path, const std::string& lit_path, const 
   return 0;
 }
 
+/// Every subcommand's options, as CLI11 fills them.
+struct Cli {
+  CommonOptions common;
+  MeshCli mesh;
+  RenderCli render;
+  PathTracerOptions pt;
+  CompareCli compare;
+  ErrorCli error;
+  int svg_polygon = 0;
+  std::string input, output, other;
+};
+
+/// A subcommand reading one input (positional) and writing `-o OUTPUT`.
+CLI::App* add_command(CLI::App& app, Cli& c, const std::string& name, const std::string& description,
+                      const std::string& input, const std::string& input_description,
+                      const std::string& output_description) {
+  auto* cmd = app.add_subcommand(name, description);
+  cmd->add_option(input, c.input, input_description)->required();
+  cmd->add_option("-o,--output", c.output, output_description)->required();
+  return cmd;
+}
+
+CLI::App* add_mesh_command(CLI::App& app, Cli& c) {
+  auto* mesh = add_command(app, c, "mesh", "mesh and solve a scene, write the lit mesh (PLY)", "scene", "SCENE.obj", "LIT.ply");
+  add_mesh_options(*mesh, c.mesh);
+  add_common(*mesh, c.common);
+  return mesh;
+}
+
+/// --camera, --width, --height and --png, shared by render and reference.
+void add_image_options(CLI::App& cmd, RenderCli& r) {
+  cmd.add_option("--png", r.png, "also write a tone-mapped sRGB PNG");
+  cmd.add_option("--camera", r.camera, "camera JSON (default: SCENE.camera.json)");
+  cmd.add_option("--width", r.width, "image width")->check(CLI::Range(1, 16384));
+  cmd.add_option("--height", r.height, "image height")->check(CLI::Range(1, 16384));
+}
+
+CLI::App* add_render_command(CLI::App& app, Cli& c) {
+  auto* render = add_command(app, c, "render", "full pipeline (SCENE.obj) or re-render (LIT.ply) to an image", "input", "SCENE.obj or LIT.ply", "IMAGE.exr (linear radiance)");
+  add_image_options(*render, c.render);
+  render->add_option("--spp", c.render.spp, "samples per pixel (stratified)")->check(CLI::Range(1, 65536));
+  render->add_option("--exposure", c.render.exposure, "PNG exposure (default: automatic)")
+      ->check(CLI::PositiveNumber);
+  render->add_option("--lit-mesh", c.render.lit_out, "also write the lit mesh (PLY)");
+  add_mesh_options(*render, c.mesh);
+  add_common(*render, c.common);
+  return render;
+}
+
+CLI::App* add_reference_command(CLI::App& app, Cli& c) {
+  auto* ref = add_command(app, c, "reference", "path-traced reference image of a diffuse scene", "scene", "SCENE.obj", "REF.exr");
+  add_image_options(*ref, c.render);
+  ref->add_option("--spp", c.render.spp, "samples per pixel")->check(CLI::Range(1, 1 << 24));
+  ref->add_option("--seed", c.pt.seed, "random seed");
+  ref->add_option("--exposure", c.render.exposure, "PNG exposure (default: automatic)")->check(CLI::PositiveNumber);
+  add_common(*ref, c.common);
+  return ref;
+}
+
+CLI::App* add_svg_command(CLI::App& app, Cli& c) {
+  auto* svg = add_command(app, c, "svg", "draw one polygon's mesh and shadow boundaries as SVG", "scene", "SCENE.obj", "OUT.svg");
+  svg->add_option("--polygon", c.svg_polygon, "polygon index (as in the report and --stats)")->required();
+  add_mesh_options(*svg, c.mesh);
+  add_common(*svg, c.common);
+  return svg;
+}
+
+CLI::App* add_compare_command(CLI::App& app, Cli& c) {
+  auto* cmp = app.add_subcommand("compare", "mean relative error of A.exr against reference B.exr");
+  cmp->add_option("a", c.input, "A.exr")->required();
+  cmp->add_option("reference", c.other, "B.exr")->required();
+  cmp->add_option("--diff", c.compare.diff, "also write a false-colour relative-difference PNG");
+  cmp->add_option("--diff-scale", c.compare.diff_scale, "relative difference shown at full colour (default 0.1)")
+      ->check(CLI::PositiveNumber);
+  return cmp;
+}
+
+CLI::App* add_error_command(CLI::App& app, Cli& c) {
+  auto* err = app.add_subcommand("error", "reconstruction error of a lit mesh against exact direct light");
+  err->add_option("scene", c.input, "SCENE.obj")->required();
+  err->add_option("lit", c.other, "LIT.ply (made from SCENE.obj, best with --bounces 0)")->required();
+  err->add_option("--points", c.error.opt.points, "random points, spread by area over the receivers")
+      ->check(CLI::Range(1, 100000000));
+  err->add_option("--seed", c.error.opt.seed, "random seed of the points");
+  err->add_option("--json", c.error.json, "also write the figures as JSON");
+  err->add_flag("--direct-only", c.error.opt.direct_only, "sample only receivers some light reaches directly");
+  add_common(*err, c.common);
+  return err;
+}
+
+int cmd_svg(Cli& c) {
+  require_readable(c.input);
+  MeshCommandOptions o = finish(c.mesh);
+  o.solver.bounces = 0;  // the drawing needs the mesh, not the solution
+  const LitScene lit = run_mesh_stage(c.input, o);
+  write_receiver_svg(c.output, lit, c.svg_polygon);
+  return 0;
+}
+
 int run(int argc, char** argv) {
   CLI::App app{"Penumbra: discontinuity-meshing radiosity preprocessor"};
   app.set_version_flag("--version", std::string("penumbra ") + PENUMBRA_VERSION);
   app.require_subcommand(1);
-  CommonOptions common;
-  MeshCli mesh_cli;
-  RenderCli render_cli;
-  PathTracerOptions pt;
-  std::string input, output, other;
-
-  auto* mesh = app.add_subcommand("mesh", "mesh and solve a scene, write the lit mesh (PLY)");
-  mesh->add_option("scene", input, "SCENE.obj")->required();
-  mesh->add_option("-o,--output", output, "LIT.ply")->required();
-  add_mesh_options(*mesh, mesh_cli);
-  add_common(*mesh, common);
-
-  auto* render = app.add_subcommand("render", "full pipeline (SCENE.obj) or re-render (LIT.ply) to an image");
-  render->add_option("input", input, "SCENE.obj or LIT.ply")->required();
-  render->add_option("-o,--output", output, "IMAGE.exr (linear radiance)")->required();
-  render->add_option("--png", render_cli.png, "also write a tone-mapped sRGB PNG");
-  render->add_option("--camera", render_cli.camera, "camera JSON (default: SCENE.camera.json)");
-  render->add_option("--width", render_cli.width, "image width")->check(CLI::Range(1, 16384));
-  render->add_option("--height", render_cli.height, "image height")->check(CLI::Range(1, 16384));
-  render->add_option("--spp", render_cli.spp, "samples per pixel (stratified)")->check(CLI::Range(1, 65536));
-  render->add_option("--exposure", render_cli.exposure, "PNG exposure (default: automatic)")->check(CLI::PositiveNumber);
-  render->add_option("--lit-mesh", render_cli.lit_out, "also write the lit mesh (PLY)");
-  add_mesh_options(*render, mesh_cli);
-  add_common(*render, common);
-
-  auto* ref = app.add_subcommand("reference", "path-traced reference image of a diffuse scene");
-  ref->add_option("scene", input, "SCENE.obj")->required();
-  ref->add_option("-o,--output", output, "REF.exr")->required();
-  ref->add_option("--png", render_cli.png, "also write a tone-mapped sRGB PNG");
-  ref->add_option("--camera", render_cli.camera, "camera JSON (default: SCENE.camera.json)");
-  ref->add_option("--width", render_cli.width, "image width")->check(CLI::Range(1, 16384));
-  ref->add_option("--height", render_cli.height, "image height")->check(CLI::Range(1, 16384));
-  ref->add_option("--spp", render_cli.spp, "samples per pixel")->check(CLI::Range(1, 1 << 24));
-  ref->add_option("--seed", pt.seed, "random seed");
-  ref->add_option("--exposure", render_cli.exposure, "PNG exposure (default: automatic)")->check(CLI::PositiveNumber);
-  add_common(*ref, common);
-
-  int svg_polygon = 0;
-  auto* svg = app.add_subcommand("svg", "draw one polygon's mesh and shadow boundaries as SVG");
-  svg->add_option("scene", input, "SCENE.obj")->required();
-  svg->add_option("-o,--output", output, "OUT.svg")->required();
-  svg->add_option("--polygon", svg_polygon, "polygon index (as in the report and --stats)")->required();
-  add_mesh_options(*svg, mesh_cli);
-  add_common(*svg, common);
-
-  auto* cmp = app.add_subcommand("compare", "mean relative error of A.exr against reference B.exr");
-  cmp->add_option("a", input, "A.exr")->required();
-  cmp->add_option("reference", other, "B.exr")->required();
-  CompareCli compare_cli;
-  cmp->add_option("--diff", compare_cli.diff, "also write a false-colour relative-difference PNG");
-  cmp->add_option("--diff-scale", compare_cli.diff_scale, "relative difference shown at full colour (default 0.1)")
-      ->check(CLI::PositiveNumber);
-
-  ErrorCli error_cli;
-  auto* err = app.add_subcommand("error", "reconstruction error of a lit mesh against exact direct light");
-  err->add_option("scene", input, "SCENE.obj")->required();
-  err->add_option("lit", other, "LIT.ply (made from SCENE.obj, best with --bounces 0)")->required();
-  err->add_option("--points", error_cli.opt.points, "random points, spread by area over the receivers")
-      ->check(CLI::Range(1, 100000000));
-  err->add_option("--seed", error_cli.opt.seed, "random seed of the points");
-  err->add_option("--json", error_cli.json, "also write the figures as JSON");
-  err->add_flag("--direct-only", error_cli.opt.direct_only,
-                "sample only receivers some light reaches directly");
-  add_common(*err, common);
-
+  Cli c;
+  auto* mesh = add_mesh_command(app, c);
+  auto* render = add_render_command(app, c);
+  auto* ref = add_reference_command(app, c);
+  auto* svg = add_svg_command(app, c);
+  add_compare_command(app, c);
+  auto* err = add_error_command(app, c);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     const int code = app.exit(e);
     return code == 0 ? 0 : 2;
   }
-  apply_common(common);
+  apply_common(c.common);
   std::unique_ptr<tbb::global_control> threads;
-  if (common.threads > 0)
+  if (c.common.threads > 0)
     threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
-                                                    std::size_t(common.threads));
-  if (*mesh) return cmd_mesh(input, output, mesh_cli, common);
-  if (*render) return cmd_render(input, output, mesh_cli, render_cli, common);
-  if (*ref) return cmd_reference(input, output, render_cli, pt);
-  if (*err) return cmd_error(input, other, error_cli);
-  if (*svg) {
-    require_readable(input);
-    MeshCommandOptions o = finish(mesh_cli);
-    o.solver.bounces = 0;  // the drawing needs the mesh, not the solution
-    const LitScene lit = run_mesh_stage(input, o);
-    write_receiver_svg(output, lit, svg_polygon);
-    return 0;
-  }
-  return cmd_compare(input, other, compare_cli);
+                                                    std::size_t(c.common.threads));
+  if (*mesh) return cmd_mesh(c.input, c.output, c.mesh, c.common);
+  if (*render) return cmd_render(c.input, c.output, c.mesh, c.render, c.common);
+  if (*ref) return cmd_reference(c.input, c.output, c.render, c.pt);
+  if (*err) return cmd_error(c.input, c.other, c.error);
+  if (*svg) return cmd_svg(c);
+  return cmd_compare(c.input, c.other, c.compare);
 }
 
 }  // namespace

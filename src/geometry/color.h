@@ -1,4 +1,4 @@
-// RGB triples. Stored colour is float (DESIGN.md §3); sums over many elements
+// RGB triples. Stored colour is float (geometry is double); sums over many elements
 // are accumulated in double (RgbD) and rounded once.
 #pragma once
 

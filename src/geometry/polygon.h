@@ -1,6 +1,6 @@
 // Planar polygons in 3D: normals, areas, planes, local 2D frames, clipping
 // and triangulation. Vertices are counter-clockwise seen from the front
-// (right-hand normal, DESIGN.md §3).
+// (right-hand normal); surfaces emit and receive on the front side only.
 #pragma once
 
 #include <array>

@@ -1,5 +1,5 @@
 // Linear radiance images as 32-bit float EXR (OpenEXR 3). The only file that
-// includes OpenEXR (STYLE.md: firewall heavy dependencies).
+// includes OpenEXR, so it stays a private dependency out of every header.
 #include <ImfChannelList.h>
 #include <ImfFrameBuffer.h>
 #include <ImfHeader.h>

@@ -1,4 +1,4 @@
-// The lit mesh as PLY (DESIGN.md §5).
+// The lit mesh as PLY (schema: README.md, section 'File formats').
 //
 // Writing is done by hand: the schema is fixed down to the property order, and
 // OpenMesh orders properties its own way (colours before custom properties).
@@ -14,10 +14,10 @@
 //    triangles it returned 8 vertices (split at the non-manifold edge) and 4
 //    faces, the degenerate one dropped with only a note on stderr; the face
 //    list and its `polygon` values shift;
-//  - its default points are float: double coordinates (§5, large offsets)
+//  - its default points are float: double coordinates (scenes far from the origin)
 //    need a custom-traits mesh;
 //  - a custom property is only read with the file's exact type; a mismatch
-//    stays 0 with no error (TOOLCHAIN.md pitfall 9).
+//    stays 0 with no error.
 // Exact vertex and face order, double coordinates and clear errors matter more
 // here than what OpenMesh would add.
 #include "io/ply.h"

@@ -1,4 +1,4 @@
-// The lit mesh as binary little-endian PLY, schema fixed by DESIGN.md §5.
+// The lit mesh as binary little-endian PLY; the schema is in README.md, section 'File formats'.
 #pragma once
 
 #include <span>

@@ -9,11 +9,12 @@
 #include <tbb/parallel_for.h>
 #include <nlohmann/json.hpp>
 
+#include "geometry/mesh_locator.h"
 #include "geometry/polygon.h"
 #include "io/atomic_file.h"
-#include "meshing/discontinuity.h"
-#include "radiosity/shaft.h"
-#include "radiosity/solver.h"
+#include "meshing/backprojection.h"
+#include "visibility/shaft.h"
+#include "radiosity/direct.h"
 #include "util/error.h"
 #include "util/log.h"
 #include "util/random.h"
@@ -21,118 +22,6 @@
 
 namespace penumbra {
 namespace {
-
-/// The lit mesh's triangles of one OBJ face in the 2D frame of the face's
-/// first scene polygon, binned into a uniform grid (each triangle in every
-/// cell its bounding box meets) so a point is located among a few.
-class FaceLocator {
- public:
-  struct Hit {
-    int triangle = -1;
-    double l[3] = {0, 0, 0};  // barycentric coordinates
-  };
-
-  FaceLocator(const Mesh& m, const Frame& frame, std::vector<int> triangles) : frame_(frame) {
-    for (int t : triangles) add(m, t);
-    build_grid();
-  }
-
-  /// The triangle holding `p` (projected into the frame); a point up to
-  /// `tol` outside every triangle gets the nearest one. triangle -1: none.
-  Hit locate(const Vec3& p, double tol) const {
-    const Vec2 x = frame_.to_local(p);
-    Hit best;
-    double best_out = HUGE_VAL;
-    auto consider = [&](std::size_t k) {
-      const double out = outside(tris_[k], x);
-      if (out < best_out) best_out = out, best.triangle = int(k);
-    };
-    for (std::size_t k : cell_items(cell_of(x))) consider(k);
-    if (best_out > tol)  // a float gap at a cell edge: look at all of them
-      for (std::size_t k = 0; k < tris_.size(); ++k) consider(k);
-    if (best.triangle < 0 || best_out > tol) return {};
-    const Tri& t = tris_[std::size_t(best.triangle)];
-    best.l[0] = cross(t.q[1] - x, t.q[2] - x) / t.area2;
-    best.l[1] = cross(t.q[2] - x, t.q[0] - x) / t.area2;
-    best.l[2] = 1 - best.l[0] - best.l[1];
-    best.triangle = t.id;
-    return best;
-  }
-
- private:
-  struct Tri {
-    Vec2 q[3];
-    double area2 = 0;  // twice the signed area, positive: q is counter-clockwise
-    int id = 0;
-  };
-
-  void add(const Mesh& m, int t) {
-    Tri tr;
-    tr.id = t;
-    for (int k = 0; k < 3; ++k)
-      tr.q[k] = frame_.to_local(m.positions[std::size_t(m.triangles[std::size_t(t)][std::size_t(k)])]);
-    tr.area2 = cross(tr.q[1] - tr.q[0], tr.q[2] - tr.q[0]);
-    if (tr.area2 < 0) std::swap(tr.q[1], tr.q[2]), tr.area2 = -tr.area2;
-    if (!(tr.area2 > 0)) return;  // degenerate: holds no point
-    for (const Vec2& q : tr.q)
-      lo_ = {std::min(lo_.x, q.x), std::min(lo_.y, q.y)}, hi_ = {std::max(hi_.x, q.x), std::max(hi_.y, q.y)};
-    tris_.push_back(tr);
-  }
-
-  /// Largest distance of x outside one of the triangle's edges (<= 0 inside).
-  static double outside(const Tri& t, const Vec2& x) {
-    double out = -HUGE_VAL;
-    for (int k = 0; k < 3; ++k) {
-      const Vec2 a = t.q[k], b = t.q[(k + 1) % 3];
-      const double len = std::sqrt(dot(b - a, b - a));
-      out = std::max(out, -cross(b - a, x - a) / len);
-    }
-    return out;
-  }
-
-  void build_grid() {
-    n_ = std::clamp(int(std::ceil(std::sqrt(double(tris_.size()) / 2))), 1, 1024);
-    const std::size_t cells = std::size_t(n_) * std::size_t(n_);
-    std::vector<std::size_t> count(cells + 1, 0);
-    auto for_cells = [&](const Tri& t, auto&& f) {
-      Vec2 a = t.q[0], b = t.q[0];
-      for (const Vec2& q : t.q)
-        a = {std::min(a.x, q.x), std::min(a.y, q.y)}, b = {std::max(b.x, q.x), std::max(b.y, q.y)};
-      const auto [i0, j0] = cell_ij(a);
-      const auto [i1, j1] = cell_ij(b);
-      for (int j = j0; j <= j1; ++j)
-        for (int i = i0; i <= i1; ++i) f(std::size_t(j) * std::size_t(n_) + std::size_t(i));
-    };
-    for (const Tri& t : tris_) for_cells(t, [&](std::size_t c) { ++count[c + 1]; });
-    for (std::size_t c = 0; c < cells; ++c) count[c + 1] += count[c];
-    start_ = count;
-    items_.resize(count[cells]);
-    for (std::size_t k = 0; k < tris_.size(); ++k)
-      for_cells(tris_[k], [&](std::size_t c) { items_[count[c]++] = k; });
-  }
-
-  std::pair<int, int> cell_ij(const Vec2& x) const {
-    auto axis = [&](double v, double lo, double hi) {
-      const double s = hi > lo ? (v - lo) / (hi - lo) : 0;
-      return std::clamp(int(std::floor(s * n_)), 0, n_ - 1);
-    };
-    return {axis(x.x, lo_.x, hi_.x), axis(x.y, lo_.y, hi_.y)};
-  }
-  std::size_t cell_of(const Vec2& x) const {
-    const auto [i, j] = cell_ij(x);
-    return std::size_t(j) * std::size_t(n_) + std::size_t(i);
-  }
-  std::span<const std::size_t> cell_items(std::size_t c) const {
-    if (tris_.empty()) return {};
-    return {items_.data() + start_[c], start_[c + 1] - start_[c]};
-  }
-
-  Frame frame_;
-  std::vector<Tri> tris_;
-  Vec2 lo_{HUGE_VAL, HUGE_VAL}, hi_{-HUGE_VAL, -HUGE_VAL};
-  int n_ = 1;
-  std::vector<std::size_t> start_, items_;
-};
 
 /// One OBJ face: its scene polygons (several when a slightly non-planar face
 /// was split into triangles) and the lit mesh's triangles on it.
@@ -270,15 +159,9 @@ struct PointResult {
 /// computes it (direct_at, the exact backprojection for partial pairs), and
 /// whether some light is partly visible there.
 RgbD exact_at(const Scene& s, const Vec3& p, int r, const Visibility& vis, const PairTable& pairs,
-              bool& penumbra) {
-  DirectOptions dopt;
-  dopt.partial_factor = [&](const Vec3& x, const Vec3& n, int l, int rr) {
-    const VisibleLight vl = visible_light_factor(s, x, n, l, *pairs.occluders(l, rr));
-    penumbra = penumbra || vl.visibility_class == 1;
-    return vl.factor;
-  };
+              const DirectOptions& exact, bool& penumbra) {
   const Material& m = s.material_of(r);
-  return m.emitted_radiosity() + to_double(m.reflectance) * direct_at(s, p, r, vis, pairs, dopt, 0);
+  return m.emitted_radiosity() + to_double(m.reflectance) * direct_at(s, p, r, vis, pairs, exact, 0, &penumbra);
 }
 
 ErrorFigures figures(const std::vector<PointResult>& res, bool penumbra_only, double mean_exact) {
@@ -313,10 +196,11 @@ std::vector<PointResult> measure_points(const Scene& s, const Mesh& lit, const s
                                         const Sampler& sampler, const PairTable& pairs,
                                         const EvaluateOptions& options, double tol) {
   const auto vis = build_scene_visibility(s);
-  std::vector<std::unique_ptr<FaceLocator>> locators(faces.size());
+  const DirectOptions exact = exact_direct_options(s, pairs);
+  std::vector<std::unique_ptr<MeshLocator>> locators(faces.size());
   for (std::size_t f = 0; f < faces.size(); ++f)
     if (faces[f].receiver && !faces[f].polygons.empty())
-      locators[f] = std::make_unique<FaceLocator>(
+      locators[f] = std::make_unique<MeshLocator>(
           lit, Frame::from_polygon(s.polygons[std::size_t(faces[f].polygons[0])].vertices),
           faces[f].triangles);
   std::vector<PointResult> res(options.points);
@@ -332,7 +216,7 @@ std::vector<PointResult> measure_points(const Scene& s, const Mesh& lit, const s
       const auto& tri = lit.triangles[std::size_t(hit.triangle)];
       for (int k = 0; k < 3; ++k)
         out.mesh += to_double(lit.radiosity[std::size_t(tri[std::size_t(k)])]) * hit.l[k];
-      out.exact = exact_at(s, p, r, *vis, pairs, out.penumbra);
+      out.exact = exact_at(s, p, r, *vis, pairs, exact, out.penumbra);
     }
     progress.advance();
   });
@@ -372,7 +256,7 @@ Evaluation evaluate_lit_mesh(const Scene& s, const Mesh& lit, const std::string&
   if (options.points == 0) throw InputError(s.path, 0, "no points to measure at (--points 0)");
   if (lit.radiosity.size() != lit.vertex_count())
     throw InputError(lit_path, 0, "has no radiosity_r/g/b or red/green/blue per vertex");
-  // PLY coordinates are float to 1e-6 of the scene's size (DESIGN.md §5):
+  // PLY coordinates are float to 1e-6 of the scene's size (io/ply.h):
   // ten times that is still far below any element.
   const double tol = 1e-5 * s.size();
   const PairTable pairs(s);

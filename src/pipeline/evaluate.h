@@ -1,5 +1,5 @@
-// Reconstruction error of a lit mesh against exact direct light (issue 4, the
-// accuracy-versus-time study; `penumbra error`). At seeded random points
+// Reconstruction error of a lit mesh against exact direct light (the
+// accuracy-versus-time study's measure; `penumbra error`). At seeded random points
 // spread by area over the receivers, the lit mesh's vertex radiosity is
 // interpolated linearly over the triangle holding each point and compared
 // with B_exact = E + rho * H_direct, H_direct by exact backprojection as the

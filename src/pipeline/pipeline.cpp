@@ -4,6 +4,7 @@
 
 #include <tbb/parallel_for.h>
 
+#include "meshing/backprojection.h"
 #include "meshing/mesher.h"
 #include "render/renderer.h"
 #include "scene/obj_loader.h"
@@ -11,6 +12,17 @@
 #include "util/log.h"
 
 namespace penumbra {
+
+DirectOptions direct_options(const MeshCommandOptions& options, const Scene& scene, const PairTable& pairs) {
+  if (options.direct_method == DirectMethod::exact) return exact_direct_options(scene, pairs, options.direct);
+  return options.direct;
+}
+
+SolverOptions solver_options(const MeshCommandOptions& options, double max_edge) {
+  SolverOptions so = options.solver;
+  if (so.min_element_edge <= 0) so.min_element_edge = 0.5 * max_edge;
+  return so;
+}
 
 LitScene run_mesh_stage(const std::string& scene_path, const MeshCommandOptions& options) {
   Timer timer;
@@ -84,6 +96,7 @@ void count_umbra_pairs(const Scene& s, const Mesh& mesh, const PairTable& pairs,
   std::vector<std::vector<std::size_t>> vertices(n);
   for (std::size_t v = 0; v < mesh.vertex_count(); ++v) vertices[std::size_t(mesh.vertex_polygon[v])].push_back(v);
   std::vector<std::uint8_t> umbra(s.lights.size() * n, 0);
+  const double side = SceneTolerances::of(s).side_offset;
   tbb::parallel_for(std::size_t(0), umbra.size(), [&](std::size_t k) {
     const int l = s.lights[k / n], r = int(k % n);
     if (pairs(l, r) != PairClass::partial) return;
@@ -91,7 +104,7 @@ void count_umbra_pairs(const Scene& s, const Mesh& mesh, const PairTable& pairs,
     const Vec3& nrm = s.polygons[std::size_t(r)].normal;
     bool hidden = !vertices[std::size_t(r)].empty();
     for (std::size_t v : vertices[std::size_t(r)]) {
-      const Vec3 p = mesh.positions[v] + mesh.side_of(v) * (1e-7 * s.size());
+      const Vec3 p = mesh.positions[v] + mesh.side_of(v) * side;
       if (visible_light_factor(s, p, nrm, l, occluders).visibility_class != 0) { hidden = false; break; }
     }
     umbra[k] = hidden;
@@ -114,13 +127,8 @@ LitScene run_mesh_stage(Scene scene, const MeshCommandOptions& options) {
   const PairTable pairs(s);
   lit.pairs = pairs.light_pair_counts();
 
-  DirectOptions dopt = options.direct;
+  const DirectOptions dopt = direct_options(options, s, pairs);
   lit.direct_method = options.direct_method == DirectMethod::exact ? "exact" : "sampled";
-  if (options.direct_method == DirectMethod::exact) {
-    dopt.partial_factor = [&](const Vec3& p, const Vec3& nrm, int l, int r) {
-      return visible_light_factor(s, p, nrm, l, *pairs.occluders(l, r)).factor;
-    };
-  }
 
   MeshingOptions mopt;
   mopt.max_edge = options.max_edge > 0 ? options.max_edge : default_max_edge(s);
@@ -129,13 +137,14 @@ LitScene run_mesh_stage(Scene scene, const MeshCommandOptions& options) {
     lit.mesh_method = "discontinuity";
     EventOptions eo;
     eo.trim = options.trim_events;
-    DiscontinuityMesh dm = mesh_discontinuity(s, *bvh, pairs, mopt, eo);
+    const DiscontinuityBoundaries boundaries = trace_boundaries(s, *bvh, pairs, eo);
+    DiscontinuityMesh dm = mesh_boundaries(s, boundaries, mopt);
     for (int pass = 0; pass < options.adaptive_passes; ++pass) {
       const std::size_t added = add_adaptive_points(s, dm.mesh, *bvh, pairs, dopt, options.adaptive_tolerance, mopt);
       if (added == 0) break;
       lit.adaptive_points += added;
       lit.adaptive_passes_run = pass + 1;
-      dm = mesh_discontinuity(s, *bvh, pairs, mopt, eo);
+      dm = mesh_boundaries(s, boundaries, mopt);
     }
     copy_stats(dm, lit);
     lit.mesh = std::move(dm.mesh);
@@ -151,15 +160,7 @@ LitScene run_mesh_stage(Scene scene, const MeshCommandOptions& options) {
   lit.timings.direct = t.seconds();
 
   t.reset();
-  if (options.solver.method == SolverMethod::hierarchical) {
-    SolverOptions so = options.solver;
-    // Indirect light is smooth: elements need not be finer than half the
-    // display mesh's (the vertices gather point-wise anyway).
-    if (so.min_element_edge <= 0) so.min_element_edge = 0.5 * lit.max_edge;
-    lit.solve = solve_hierarchical(s, lit.mesh, *bvh, pairs, direct, so);
-  } else {
-    lit.solve = solve_radiosity(s, lit.mesh, *bvh, pairs, direct, options.solver);
-  }
+  lit.solve = solve_radiosity(s, lit.mesh, *bvh, pairs, direct, solver_options(options, lit.max_edge));
   lit.timings.solve = t.seconds();
   lit.rays = bvh->rays_cast();  // trimming, direct light and solve
   lit.timings.total = total.seconds();

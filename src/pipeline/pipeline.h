@@ -12,10 +12,11 @@
 #include "geometry/mesh.h"
 #include "io/image.h"
 #include "meshing/mesher.h"
-#include "radiosity/shaft.h"
+#include "radiosity/direct.h"
 #include "radiosity/solver.h"
 #include "scene/camera.h"
 #include "scene/scene.h"
+#include "visibility/shaft.h"
 #include "visibility/visibility.h"
 
 namespace penumbra {
@@ -42,6 +43,17 @@ struct MeshCommandOptions {
   int adaptive_passes = 2;
   double adaptive_tolerance = 0.005;
 };
+
+/// The direct-light options of a run: options.direct, with the exact
+/// backprojection hook when options.direct_method is exact. The hook refers
+/// to `scene` and `pairs`.
+DirectOptions direct_options(const MeshCommandOptions& options, const Scene& scene, const PairTable& pairs);
+
+/// The solver options of a run on a display mesh of longest edge
+/// `max_edge`: options.solver, with the hierarchical elements' size floor,
+/// when not given, half of max_edge (indirect light is smooth, and the
+/// display vertices gather point-wise anyway).
+SolverOptions solver_options(const MeshCommandOptions& options, double max_edge);
 
 struct Timings {
   double load = 0, mesh = 0, direct = 0, solve = 0, render = 0, total = 0;
@@ -93,7 +105,7 @@ struct ReportInput {
 /// Draws one polygon's mesh and shadow boundaries (coloured by kind) as SVG.
 void write_receiver_svg(const std::string& path, const LitScene& lit, int polygon);
 
-/// Writes the report JSON of DESIGN.md §6 atomically.
+/// Writes the report JSON (keys: README.md, section 'File formats') atomically.
 void write_report(const std::string& path, const ReportInput& input);
 
 }  // namespace penumbra

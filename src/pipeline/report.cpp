@@ -1,4 +1,4 @@
-// The report JSON of DESIGN.md §6 (fixed keys; extra keys are additions).
+// The report JSON (README.md, section 'File formats'): fixed keys; extra keys are additions.
 #include <nlohmann/json.hpp>
 
 #include "io/atomic_file.h"

@@ -122,26 +122,24 @@ Region make_region(const Tri& t, double coarse, Integrand& f) {
   return r;
 }
 
-}  // namespace
-
-AreaFormFactor area_form_factor(std::span<const Vec3> from, std::span<const Vec3> to,
-                                const AreaQuadrature& quadrature) {
-  AreaFormFactor out;
-  if (from.size() < 3 || to.size() < 3 || quadrature.order < 1) return out;
-  const Vec3 n = normalize(newell_normal(from));
-  if (length2(n) == 0) return out;
-  const GaussRule rule = gauss_legendre_01(quadrature.order);
-  Integrand f(n, to, rule);
-
+/// The regions of the polygon's ear-clip triangles; `area` gets its area.
+std::vector<Region> root_regions(std::span<const Vec3> from, Integrand& f, double& area) {
   std::vector<Region> regions;
-  double area = 0;
+  area = 0;
   for (const auto& [i, j, k] : triangulate_polygon(from)) {
     const Tri t{from[std::size_t(i)], from[std::size_t(j)], from[std::size_t(k)]};
     area += t.area();
     regions.push_back(make_region(t, f.over(t), f));
   }
-  if (area <= 0) return out;
+  return regions;
+}
 
+/// Splits the region of largest error estimate into four, worst first,
+/// until the summed estimate is below the relative target or at rounding
+/// level (a factor of 0, nothing in front, has no relative error to reach,
+/// and sums of order-1 point factors over the area carry ~ulps of it), or
+/// the triangle budget is spent. Returns the leaves.
+int refine_regions(std::vector<Region>& regions, Integrand& f, const AreaQuadrature& quadrature, double area) {
   auto by_error = [&](std::size_t x, std::size_t y) { return regions[x].error < regions[y].error; };
   std::priority_queue<std::size_t, std::vector<std::size_t>, decltype(by_error)> queue(by_error);
   double total = 0, error = 0;
@@ -150,9 +148,6 @@ AreaFormFactor area_form_factor(std::span<const Vec3> from, std::span<const Vec3
     total += regions[i].fine;
     error += regions[i].error;
   }
-  // Stop at the relative target, or at rounding level: a factor of 0 (nothing
-  // in front) has no relative error to reach, and sums of order-1 point factors
-  // over the area carry ~ulps of it.
   const double floor = 64 * std::numeric_limits<double>::epsilon() * area;
   int leaves = int(regions.size());
   while (leaves + 3 <= quadrature.max_triangles && error > quadrature.tolerance * std::abs(total) + floor) {
@@ -176,17 +171,32 @@ AreaFormFactor area_form_factor(std::span<const Vec3> from, std::span<const Vec3
     }
     leaves += 3;
   }
-  // `total` and `error` were updated incrementally; re-sum for the result so
+  return leaves;
+}
+
+}  // namespace
+
+AreaFormFactor area_form_factor(std::span<const Vec3> from, std::span<const Vec3> to,
+                                const AreaQuadrature& quadrature) {
+  AreaFormFactor out;
+  if (from.size() < 3 || to.size() < 3 || quadrature.order < 1) return out;
+  const Vec3 n = normalize(newell_normal(from));
+  if (length2(n) == 0) return out;
+  const GaussRule rule = gauss_legendre_01(quadrature.order);
+  Integrand f(n, to, rule);
+  double area = 0;
+  std::vector<Region> regions = root_regions(from, f, area);
+  if (area <= 0) return out;
+  out.triangles = refine_regions(regions, f, quadrature, area);
+  // The refinement keeps running sums; the result is summed again so that
   // cancellation over many updates does not leak into it.
-  total = 0;
-  error = 0;
+  double total = 0, error = 0;
   for (const Region& r : regions) {
     total += r.fine;
     error += r.error;
   }
   out.factor = total / area;
   out.error = error / area;
-  out.triangles = leaves;
   out.evaluations = f.evaluations;
   return out;
 }

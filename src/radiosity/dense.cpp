@@ -1,4 +1,4 @@
-// The radiosity solve on constant triangle elements.
+// The dense radiosity solves (shooting, gathering) on constant triangle elements.
 //
 // Discretisation: point collocation at element centroids. The factor from
 // element i to element j is the exact point-to-triangle factor from i's
@@ -8,7 +8,7 @@
 // the vertices elsewhere and is never shot again here: the solve carries only
 // reflected radiosity R = B - E (Cohen, Chen, Wallace & Greenberg 1988 for
 // progressive refinement; Cohen & Greenberg 1985 for Gauss-Seidel).
-#include "radiosity/solver.h"
+#include "radiosity/solvers.h"
 
 #include <algorithm>
 #include <cmath>
@@ -18,11 +18,12 @@
 #include "geometry/mesh.h"
 #include "radiosity/form_factor.h"
 #include "radiosity/seams.h"
-#include "radiosity/shaft.h"
+#include "visibility/shaft.h"
 #include "scene/scene.h"
 #include "util/error.h"
 #include "util/log.h"
 #include "util/random.h"
+#include "visibility/estimate.h"
 #include "visibility/visibility.h"
 
 namespace penumbra {
@@ -73,59 +74,32 @@ class FactorEvaluator {
     const int pi = e_.polygon[i], pj = e_.polygon[j];
     if (pi == pj) return 0.0;  // planar polygons do not see themselves
     const PairClass c = pairs_(pj, pi);
-    if (c == PairClass::culled || c == PairClass::umbra) return 0.0;
+    if (c == PairClass::culled) return 0.0;
     const auto& tri = e_.corners[j];
     const double f = point_front_form_factor(e_.centroid[i], e_.normal[i], tri, e_.normal[j]);
     if (f <= 0 || c == PairClass::unoccluded) return f;
-    if (!may_block(i, j, pairs_.occluders(pj, pi))) return f;
+    if (!capsule_may_block(scene_, e_.centroid[i], e_.centroid[j], e_.radius[j], pairs_.occluders(pj, pi)))
+      return f;
     return f * visible_fraction(i, j);
   }
 
  private:
-  /// Element-level culling inside a partial polygon pair: the rays from i's
-  /// centroid to points of j stay within the capsule of radius r_j around the
-  /// centroid-to-centroid segment, so an occluder whose bounding box (grown
-  /// by that radius) misses the segment cannot block any of them.
-  bool may_block(std::size_t i, std::size_t j, const std::vector<int>* occluders) const {
-    if (!occluders) return true;
-    const Vec3 a = e_.centroid[i], d = e_.centroid[j] - a;
-    const double r = e_.radius[j];
-    for (int o : *occluders) {
-      const Bounds3& b = scene_.polygons[std::size_t(o)].bounds;
-      double t0 = 0, t1 = 1;
-      bool hit = true;
-      for (int k = 0; k < 3 && hit; ++k) {
-        const double lo = b.lo[k] - r, hi = b.hi[k] + r;
-        if (d[k] == 0) {
-          hit = a[k] >= lo && a[k] <= hi;
-          continue;
-        }
-        double u = (lo - a[k]) / d[k], v = (hi - a[k]) / d[k];
-        if (u > v) std::swap(u, v);
-        t0 = std::max(t0, u);
-        t1 = std::min(t1, v);
-        hit = t0 <= t1;
-      }
-      if (hit) return true;
-    }
-    return false;
-  }
-
-  /// Fraction of `samples_` stratified points on triangle j that i's centroid sees.
+  /// Kernel-weighted fraction of `samples_` stratified points on triangle j
+  /// that i's centroid sees (the one estimate every solver uses).
   double visible_fraction(std::size_t i, std::size_t j) const {
     Rng rng(hash_ids(i, j, 0x5010e));
     const auto& t = e_.corners[j];
     const int side = int(std::ceil(std::sqrt(double(samples_))));
-    int seen = 0, total = 0;
-    for (int a = 0; a < side; ++a)
-      for (int b = 0; b < side && total < samples_; ++b, ++total) {
-        // Stratified square sample folded onto the triangle.
-        double u = (a + rng.uniform()) / side, v = (b + rng.uniform()) / side;
-        if (u + v > 1) { u = 1 - u; v = 1 - v; }
-        const Vec3 x = t[0] + (t[1] - t[0]) * u + (t[2] - t[0]) * v;
-        if (!vis_.occluded(e_.centroid[i], x)) ++seen;
-      }
-    return double(seen) / double(total);
+    int k = 0;
+    auto stratified = [&](Rng& r) {  // a jittered square sample folded onto the triangle
+      const int a = k / side, b = k % side;
+      ++k;
+      double u = (a + r.uniform()) / side, v = (b + r.uniform()) / side;
+      if (u + v > 1) { u = 1 - u; v = 1 - v; }
+      return t[0] + (t[1] - t[0]) * u + (t[2] - t[0]) * v;
+    };
+    return weighted_visibility(
+        vis_, [&](Rng&) { return e_.centroid[i]; }, e_.normal[i], stratified, e_.normal[j], samples_, rng);
   }
 
   const Scene& scene_;
@@ -323,9 +297,8 @@ void account_energy(const Elements& e, const State& s, const FactorMatrix& fm, S
 
 }  // namespace
 
-SolveResult solve_radiosity(const Scene& scene, Mesh& mesh, const Visibility& vis,
-                            const PairTable& pairs, const std::vector<RgbD>& direct_vertex,
-                            const SolverOptions& opt) {
+SolveResult solve_dense(const Scene& scene, Mesh& mesh, const Visibility& vis, const PairTable& pairs,
+                        const std::vector<RgbD>& direct_vertex, const SolverOptions& opt) {
   const Elements e = make_elements(scene, mesh, direct_vertex);
   const std::size_t n = e.size();
   const std::uint64_t rays0 = vis.rays_cast();

@@ -22,7 +22,7 @@ double point_polygon_form_factor(const Vec3& p, const Vec3& n, std::span<const V
 
 /// Like point_polygon_form_factor, but only for the polygon's front side
 /// (its right-hand normal `poly_normal`): 0 when p is behind it. This is the
-/// factor to a light, which emits on its front side only (DESIGN.md §3).
+/// factor to a light, which emits on its front side only.
 double point_front_form_factor(const Vec3& p, const Vec3& n, std::span<const Vec3> poly,
                                const Vec3& poly_normal);
 

@@ -39,15 +39,17 @@
 #include <tbb/parallel_reduce.h>
 
 #include "geometry/mesh.h"
+#include "geometry/mesh_locator.h"
 #include "geometry/polygon.h"
 #include "radiosity/form_factor.h"
 #include "radiosity/seams.h"
-#include "radiosity/shaft.h"
-#include "radiosity/solver.h"
+#include "visibility/shaft.h"
+#include "radiosity/solvers.h"
 #include "scene/scene.h"
 #include "util/error.h"
 #include "util/log.h"
 #include "util/random.h"
+#include "visibility/estimate.h"
 #include "visibility/visibility.h"
 
 namespace penumbra {
@@ -90,85 +92,41 @@ double mean(const RgbD& c) { return c.mean(); }
 
 /// The display mesh's direct irradiance as a field: exact at its vertices,
 /// linear over its triangles (which follow every shadow boundary), found by
-/// a uniform grid per polygon. Quadrature over hierarchy elements reads it
-/// instead of recomputing visibility: cheap, and consistent with what the
+/// the mesh locator of each polygon. Quadrature over hierarchy elements reads
+/// it instead of recomputing visibility: cheap, and consistent with what the
 /// vertices show.
 class DirectField {
  public:
   DirectField(const Scene& scene, const Mesh& mesh, const std::vector<RgbD>& hv) : mesh_(mesh), hv_(hv) {
-    grids_.resize(scene.polygons.size());
-    std::vector<std::vector<std::size_t>> tris(scene.polygons.size());
-    for (std::size_t t = 0; t < mesh.triangle_count(); ++t) tris[std::size_t(mesh.triangle_polygon[t])].push_back(t);
-    for (std::size_t p = 0; p < grids_.size(); ++p) {
-      Grid& g = grids_[p];
-      g.frame = Frame::from_polygon(scene.polygons[p].vertices);
-      if (tris[p].empty()) continue;
-      for (std::size_t t : tris[p])
-        for (int v : mesh.triangles[t]) {
-          const Vec2 q = g.frame.to_local(mesh.positions[std::size_t(v)]);
-          g.lo = {std::min(g.lo.x, q.x), std::min(g.lo.y, q.y)};
-          g.hi = {std::max(g.hi.x, q.x), std::max(g.hi.y, q.y)};
-        }
-      const int side = std::clamp(int(std::sqrt(double(tris[p].size()) / 2.0)), 1, 256);
-      g.nx = g.ny = side;
-      g.cells.resize(std::size_t(side * side));
-      for (std::size_t t : tris[p]) {
-        Vec2 lo{HUGE_VAL, HUGE_VAL}, hi{-HUGE_VAL, -HUGE_VAL};
-        for (int v : mesh.triangles[t]) {
-          const Vec2 q = g.frame.to_local(mesh.positions[std::size_t(v)]);
-          lo = {std::min(lo.x, q.x), std::min(lo.y, q.y)};
-          hi = {std::max(hi.x, q.x), std::max(hi.y, q.y)};
-        }
-        const auto [x0, y0] = g.cell(lo);
-        const auto [x1, y1] = g.cell(hi);
-        for (int y = y0; y <= y1; ++y)
-          for (int x = x0; x <= x1; ++x) g.cells[std::size_t(y * g.nx + x)].push_back(t);
-      }
-    }
+    std::vector<std::vector<int>> tris(scene.polygons.size());
+    for (std::size_t t = 0; t < mesh.triangle_count(); ++t) tris[std::size_t(mesh.triangle_polygon[t])].push_back(int(t));
+    locators_.reserve(tris.size());
+    for (std::size_t p = 0; p < tris.size(); ++p)
+      locators_.emplace_back(mesh, Frame::from_polygon(scene.polygons[p].vertices), tris[p]);
   }
 
-  /// Interpolated H at x on `polygon` (the nearest triangle's value for a
-  /// point on no triangle, as on a polygon's rim).
+  /// Interpolated H at x on `polygon` (for a point on no triangle, as on a
+  /// polygon's rim, the nearest triangle's value at the nearest point).
   RgbD at(int polygon, const Vec3& x) const {
-    const Grid& g = grids_[std::size_t(polygon)];
-    if (g.cells.empty()) return {};
-    const Vec2 q = g.frame.to_local(x);
-    const auto [cx, cy] = g.cell(q);
-    double best = -HUGE_VAL;
+    const MeshLocator& locator = locators_[std::size_t(polygon)];
+    if (locator.empty()) return {};
+    const MeshLocator::Hit hit = locator.locate(x, HUGE_VAL);
+    if (hit.triangle < 0) return {};
+    const auto& f = mesh_.triangles[std::size_t(hit.triangle)];
     RgbD value;
-    for (std::size_t t : g.cells[std::size_t(cy * g.nx + cx)]) {
-      const auto& f = mesh_.triangles[t];
-      const Vec2 a = g.frame.to_local(mesh_.positions[std::size_t(f[0])]);
-      const Vec2 b = g.frame.to_local(mesh_.positions[std::size_t(f[1])]);
-      const Vec2 c = g.frame.to_local(mesh_.positions[std::size_t(f[2])]);
-      const double twice = cross(b - a, c - a);
-      if (twice == 0) continue;
-      const double wa = cross(c - b, q - b) / twice, wb = cross(a - c, q - c) / twice, wc = 1 - wa - wb;
-      const double worst = std::min({wa, wb, wc});
-      if (worst <= best) continue;
-      best = worst;
-      const double ua = std::clamp(wa, 0.0, 1.0), ub = std::clamp(wb, 0.0, 1.0), uc = std::clamp(wc, 0.0, 1.0);
-      value = (hv_[std::size_t(f[0])] * ua + hv_[std::size_t(f[1])] * ub + hv_[std::size_t(f[2])] * uc) /
-              (ua + ub + uc);
-      if (worst >= 0) break;
+    double weight = 0;
+    for (int k = 0; k < 3; ++k) {
+      const double u = std::clamp(hit.l[k], 0.0, 1.0);
+      value += hv_[std::size_t(f[std::size_t(k)])] * u;
+      weight += u;
     }
-    return value;
+    return weight > 0 ? value / weight : value;
   }
 
  private:
-  struct Grid {
-    Frame frame;
-    Vec2 lo{HUGE_VAL, HUGE_VAL}, hi{-HUGE_VAL, -HUGE_VAL};
-    int nx = 0, ny = 0;
-    std::vector<std::vector<std::size_t>> cells;
-    std::pair<int, int> cell(const Vec2& q) const {
-      const double w = std::max(hi.x - lo.x, 1e-300), h = std::max(hi.y - lo.y, 1e-300);
-      return {std::clamp(int((q.x - lo.x) / w * nx), 0, nx - 1), std::clamp(int((q.y - lo.y) / h * ny), 0, ny - 1)};
-    }
-  };
   const Mesh& mesh_;
   const std::vector<RgbD>& hv_;
-  std::vector<Grid> grids_;
+  std::vector<MeshLocator> locators_;
 };
 
 struct Context {
@@ -289,76 +247,32 @@ Vec3 random_point(const Node& n, Rng& rng) {
   return n.corner[0] * (1 - su) + n.corner[1] * (su * (1 - v)) + n.corner[2] * (su * v);
 }
 
-/// Can any candidate occluder block a ray between the two elements? Every
-/// such ray stays within the capsule of radius r_p + r_q around the segment
-/// joining their centroids.
-bool may_block(const Context& c, const Node& p, const Node& q, const std::vector<int>* occluders) {
-  if (!occluders) return true;
-  const Vec3 a = p.centroid, d = q.centroid - a;
-  const double r = p.radius + q.radius;
-  for (int o : *occluders) {
-    const Bounds3& b = c.scene.polygons[std::size_t(o)].bounds;
-    double t0 = 0, t1 = 1;
-    bool hit = true;
-    for (int k = 0; k < 3 && hit; ++k) {
-      const double lo = b.lo[k] - r, hi = b.hi[k] + r;
-      if (d[k] == 0) {
-        hit = a[k] >= lo && a[k] <= hi;
-        continue;
-      }
-      double u = (lo - a[k]) / d[k], v = (hi - a[k]) / d[k];
-      if (u > v) std::swap(u, v);
-      t0 = std::max(t0, u);
-      t1 = std::min(t1, v);
-      hit = t0 <= t1;
-    }
-    if (hit) return true;
-  }
-  return false;
-}
-
-/// Kernel-weighted fraction of `samples` rays from x (normal n) to random
-/// points of q that get through.
+/// Kernel-weighted fraction of rays from x (normal n) to random points of q
+/// that get through.
 double point_visibility(const Context& c, const Vec3& x, const Vec3& n, const Node& q, std::uint64_t seed) {
-  const int samples = std::max(1, c.opt.visibility_samples);
   Rng rng(seed);
-  const Vec3& nq = c.normal(q);
-  double seen = 0, total = 0;
-  for (int s = 0; s < samples; ++s) {
-    const Vec3 b = random_point(q, rng);
-    const Vec3 d = b - x;
-    const double r2 = dot(d, d);
-    const double w = r2 > 0 ? std::max(0.0, dot(n, d)) * std::max(0.0, -dot(nq, d)) / (r2 * r2) : 0.0;
-    if (!(w > 0)) continue;
-    total += w;
-    if (!c.vis.occluded(x, b)) seen += w;
-  }
-  return total > 0 ? seen / total : 1.0;
+  return weighted_visibility(
+      c.vis, [&](Rng&) { return x; }, n, [&](Rng& r) { return random_point(q, r); }, c.normal(q),
+      c.opt.visibility_samples, rng);
 }
 
+/// Whether something may block rays between the elements: the pair is not
+/// unoccluded and a candidate occluder meets the capsule around their
+/// centroids.
 bool occludable(const Context& c, const Node& p, const Node& q, PairClass cls) {
-  return cls != PairClass::unoccluded && may_block(c, p, q, c.pairs.occluders(q.polygon, p.polygon));
+  return cls != PairClass::unoccluded &&
+         capsule_may_block(c.scene, p.centroid, q.centroid, p.radius + q.radius,
+                           c.pairs.occluders(q.polygon, p.polygon));
 }
 
+/// Kernel-weighted fraction of rays between random points of p and q that
+/// get through; 1 where nothing may block.
 double visibility(const Context& c, const Node& p, const Node& q, PairClass cls) {
   if (!occludable(c, p, q, cls)) return 1.0;
-  // Kernel-weighted: a ray between close points, which carry most of the
-  // exchange, counts more than one between far corners (an unweighted
-  // fraction darkens contact regions, where the close pairs are visible).
-  const int samples = std::max(1, c.opt.visibility_samples);
   Rng rng(hash_ids(p.key, q.key, 0x715));
-  const Vec3 &np = c.normal(p), &nq = c.normal(q);
-  double seen = 0, total = 0;
-  for (int s = 0; s < samples; ++s) {
-    const Vec3 a = random_point(p, rng), b = random_point(q, rng);
-    const Vec3 d = b - a;
-    const double r2 = dot(d, d);
-    const double w = r2 > 0 ? std::max(0.0, dot(np, d)) * std::max(0.0, -dot(nq, d)) / (r2 * r2) : 0.0;
-    if (!(w > 0)) continue;
-    total += w;
-    if (!c.vis.occluded(a, b)) seen += w;
-  }
-  return total > 0 ? seen / total : 1.0;  // no sample faces the other: the factor is ~0 anyway
+  return weighted_visibility(
+      c.vis, [&](Rng& r) { return random_point(p, r); }, c.normal(p), [&](Rng& r) { return random_point(q, r); },
+      c.normal(q), c.opt.visibility_samples, rng);
 }
 
 /// Whether p has corners on both sides of q's plane (beyond the scene's
@@ -537,20 +451,8 @@ const Node* locate(const Hierarchy& h, int polygon, const Vec3& x, const Vec3& n
   return best;
 }
 
-}  // namespace
-
-SolveResult solve_hierarchical(const Scene& scene, Mesh& mesh, const Visibility& vis,
-                               const PairTable& pairs, const std::vector<RgbD>& direct_vertex,
-                               const SolverOptions& opt) {
-  const std::uint64_t rays0 = vis.rays_cast();
-  const DirectField field(scene, mesh, direct_vertex);
-  Context c{scene, vis, pairs, field, opt};
-  c.min_edge = opt.min_element_edge > 0 ? opt.min_element_edge : scene.size() / 64;
-  SolveResult out;
-  out.method = opt.bounces >= 0 ? "hierarchical-jacobi" : "hierarchical";
-
-  // Roots: every polygon's triangles.
-  Hierarchy h;
+/// Roots: every polygon's triangles, keyed by (polygon, triangle).
+void make_roots(const Scene& scene, Hierarchy& h) {
   h.polygon_roots.resize(scene.polygons.size());
   for (std::size_t p = 0; p < scene.polygons.size(); ++p) {
     const auto& poly = scene.polygons[p].vertices;
@@ -564,110 +466,122 @@ SolveResult solve_hierarchical(const Scene& scene, Mesh& mesh, const Visibility&
       h.roots.push_back(std::move(n));
     }
   }
-  double emitted_power = 0, area = 0;
-  for (const ScenePolygon& poly : scene.polygons) area += poly.area;
+}
+
+/// The lights' power, per channel into `out.emitted`; returns its mean (W).
+double emitted_power(const Scene& scene, SolveResult& out) {
+  double power = 0;
   for (int l : scene.lights) {
     const ScenePolygon& poly = scene.polygons[std::size_t(l)];
     out.emitted += scene.material_of(l).emitted_radiosity() * poly.area;
-    emitted_power += scene.material_of(l).emitted_radiosity().mean() * poly.area;
+    power += scene.material_of(l).emitted_radiosity().mean() * poly.area;
   }
-  // Quadrature to 0.2 % of each element's direct power, or 1e-4 of the
-  // scene's mean irradiance where that is larger; no finer than an eighth
-  // of the smallest element.
-  c.quadrature_floor = 1e-4 * emitted_power / std::max(area, 1e-300);
+  return power;
+}
+
+/// Quadrature to 0.2 % of each element's direct power, or 1e-4 of the
+/// scene's mean irradiance where that is larger; no finer than an eighth of
+/// the smallest element. Plane tests at the scene's length tolerance.
+void set_tolerances(Context& c, double power) {
+  double area = 0;
+  for (const ScenePolygon& poly : c.scene.polygons) area += poly.area;
+  c.min_edge = c.opt.min_element_edge > 0 ? c.opt.min_element_edge : c.scene.size() / 64;
+  c.quadrature_floor = 1e-4 * power / std::max(area, 1e-300);
   c.quadrature_edge = c.min_edge / 8;
-  c.plane_tolerance = SceneTolerances::of(scene).length;
-  tbb::parallel_for(std::size_t(0), h.roots.size(), [&](std::size_t r) { init_node(c, *h.roots[r]); });
-  const double stop = opt.tolerance * std::max(emitted_power, 1e-300);
+  c.plane_tolerance = SceneTolerances::of(c.scene).length;
+}
 
-  double residual = 0;
-  int sweeps_total = 0;
-  const int rounds = opt.bounces == 0 ? 0 : std::max(1, opt.refine_rounds);
-  for (int round = 0; round < rounds; ++round) {
-    double reflected_power = 0;
-    for (auto& r : h.roots) reflected_power += mean(r->reflected) * r->area;
-    c.epsilon_power = opt.link_epsilon * std::max(reflected_power, 1e-300);
-    for (Node* n : h.all) n->links.clear();
-    Progress progress(fmt::format("hierarchical links (round {})", round + 1), h.roots.size());
-    // Each task owns one receiver root and the links of its subtree.
-    tbb::parallel_for(std::size_t(0), h.roots.size(), [&](std::size_t i) {
-      Node& p = *h.roots[i];
-      for (std::size_t j = 0; j < h.roots.size(); ++j) {
-        Node& q = *h.roots[j];
-        if (q.polygon == p.polygon) continue;
-        const PairClass cls = pairs(q.polygon, p.polygon);
-        if (cls != PairClass::culled && cls != PairClass::umbra) refine(c, p, q, cls);
-      }
-      progress.advance();
-    });
-    progress.done();
-    h.collect();
-    flatten(c, h);
-    {
-      std::size_t flat = 0;
-      for (Node* n : h.leaves) flat += n->flat.size();
-      log_debug("hierarchical round {}: {} elements, {} leaves, {} leaf links", round + 1, h.all.size(),
-                h.leaves.size(), flat);
+/// HSA91's initial linking and refinement, from the latest radiosities:
+/// every pair of root triangles of polygons that exchange light. Each task
+/// owns one receiver root and the links of its subtree.
+void link(Context& c, Hierarchy& h, int round) {
+  double reflected_power = 0;
+  for (auto& r : h.roots) reflected_power += mean(r->reflected) * r->area;
+  c.epsilon_power = c.opt.link_epsilon * std::max(reflected_power, 1e-300);
+  for (Node* n : h.all) n->links.clear();
+  Progress progress(fmt::format("hierarchical links (round {})", round + 1), h.roots.size());
+  tbb::parallel_for(std::size_t(0), h.roots.size(), [&](std::size_t i) {
+    Node& p = *h.roots[i];
+    for (std::size_t j = 0; j < h.roots.size(); ++j) {
+      Node& q = *h.roots[j];
+      if (q.polygon == p.polygon) continue;
+      const PairClass cls = c.pairs(q.polygon, p.polygon);
+      if (cls != PairClass::culled) refine(c, p, q, cls);
     }
-    if (opt.bounces >= 0) {
-      // The display vertices gather the last bounce themselves, so bounce
-      // N needs N - 1 sweeps from the first.
-      for (auto& r : h.roots) reset_to_direct(*r);
-      sweeps_total += solve(h, opt.bounces - 1, 0, residual);
-    } else {
-      // Elements split in this round start from their parent's state; make
-      // every element the mean of its leaves before the first gather.
-      for (Node* n : h.leaves) n->next = n->reflected;
-      for (auto& r : h.roots) pull(*r);
-      sweeps_total += solve(h, -1, stop, residual);
-    }
-  }
-  out.iterations = sweeps_total;
-  out.residual = emitted_power > 0 && rounds > 0 ? residual / emitted_power : 0.0;
-
-  // Display vertices gather from their leaf's and its ancestors' links.
-  const std::size_t nv = mesh.vertex_count();
-  std::vector<RgbD> indirect(nv);
-  const double inside = 1e-7 * scene.size();
-  tbb::parallel_for(std::size_t(0), nv, [&](std::size_t v) {
-    if (rounds == 0) return;
-    const int p = mesh.vertex_polygon[v];
-    const Vec3& nrm = scene.polygons[std::size_t(p)].normal;
-    Vec3 x = mesh.positions[v] + mesh.side_of(v) * inside;
-    const Node* leaf = locate(h, p, x, nrm);
-    if (!leaf) return;
-    // A millionth of the way into the leaf: at a corner or on an edge of the
-    // polygon the factor to each source triangle is a one-sided limit whose
-    // direction depends on that triangle, and the limits need not sum to the
-    // closure of a room (a furnace corner gets 0.984 instead of 1).
-    x = x + (leaf->centroid - x) * 1e-6;
-    // Where something may block a link, the vertex casts its own rays: the
-    // element-to-element fraction would carry the shadow of the part of a
-    // leaf under a box to the vertex beside it (a dark band along contacts).
-    RgbD hi;
-    for (const Node* n = leaf; n; n = n->parent)
-      for (const Link& l : n->links) {
-        const double f = point_front_form_factor(x, nrm, l.source->corner, c.normal(*l.source));
-        if (!(f > 0)) continue;
-        const double vis = l.occludable ? point_visibility(c, x, nrm, *l.source, hash_ids(v, l.source->key, 0x7e47))
-                                        : l.visibility;
-        hi += l.source->reflected * (f * vis);
-      }
-    indirect[v] = hi;
+    progress.advance();
   });
+  progress.done();
+  h.collect();
+  flatten(c, h);
+  if (log_level() >= LogLevel::debug) {
+    std::size_t flat = 0;
+    for (Node* n : h.leaves) flat += n->flat.size();
+    log_debug("hierarchical round {}: {} elements, {} leaves, {} leaf links", round + 1, h.all.size(),
+              h.leaves.size(), flat);
+  }
+}
+
+/// The sweeps of one round: `bounces` >= 0 restarts from the direct light
+/// (the display vertices gather the last bounce themselves, so bounce N
+/// needs N - 1 sweeps); otherwise it converges from the current state, each
+/// element first made the mean of its leaves (those split in this round
+/// start from their parent's state). Returns the sweeps run.
+int sweep(Hierarchy& h, int bounces, double stop, double& residual) {
+  if (bounces >= 0) {
+    for (auto& r : h.roots) reset_to_direct(*r);
+    return solve(h, bounces - 1, 0, residual);
+  }
+  for (Node* n : h.leaves) n->next = n->reflected;
+  for (auto& r : h.roots) pull(*r);
+  return solve(h, -1, stop, residual);
+}
+
+/// Indirect irradiance at one display vertex, from its leaf's and its
+/// ancestors' links. Where something may block a link, the vertex casts its
+/// own rays: the element-to-element fraction would carry the shadow of the
+/// part of a leaf under a box to the vertex beside it (a dark band along
+/// contacts).
+RgbD gather_vertex(const Context& c, const Hierarchy& h, const Mesh& mesh, std::size_t v) {
+  const int p = mesh.vertex_polygon[v];
+  const Vec3& nrm = c.scene.polygons[std::size_t(p)].normal;
+  Vec3 x = mesh.positions[v] + mesh.side_of(v) * SceneTolerances::of(c.scene).side_offset;
+  const Node* leaf = locate(h, p, x, nrm);
+  if (!leaf) return {};
+  // A millionth of the way into the leaf: at a corner or on an edge of the
+  // polygon the factor to each source triangle is a one-sided limit whose
+  // direction depends on that triangle, and the limits need not sum to the
+  // closure of a room (a furnace corner gets 0.984 instead of 1).
+  x = x + (leaf->centroid - x) * 1e-6;
+  RgbD hi;
+  for (const Node* n = leaf; n; n = n->parent)
+    for (const Link& l : n->links) {
+      const double f = point_front_form_factor(x, nrm, l.source->corner, c.normal(*l.source));
+      if (!(f > 0)) continue;
+      const double vis =
+          l.occludable ? point_visibility(c, x, nrm, *l.source, hash_ids(v, l.source->key, 0x7e47)) : l.visibility;
+      hi += l.source->reflected * (f * vis);
+    }
+  return hi;
+}
+
+/// B = E + rho (H_direct + H_indirect) at every display vertex, the indirect
+/// part averaged across seams between coplanar polygons.
+void write_radiosity(const Scene& scene, Mesh& mesh, const std::vector<RgbD>& direct, std::vector<RgbD>& indirect) {
   average_indirect_across_seams(scene, mesh, indirect);
-  mesh.radiosity.assign(nv, Rgb{});
-  for (std::size_t v = 0; v < nv; ++v) {
+  mesh.radiosity.assign(mesh.vertex_count(), Rgb{});
+  for (std::size_t v = 0; v < mesh.vertex_count(); ++v) {
     const Material& m = scene.material_of(mesh.vertex_polygon[v]);
-    const RgbD b = m.emitted_radiosity() + to_double(m.reflectance) * (direct_vertex[v] + indirect[v]);
+    const RgbD b = m.emitted_radiosity() + to_double(m.reflectance) * (direct[v] + indirect[v]);
     if (!b.finite()) throw RunError(fmt::format("non-finite radiosity at vertex {}", v));
     mesh.radiosity[v] = to_float(b);
   }
+}
 
-  // Energy: what the leaves absorb; what escapes is the direct light that
-  // lands nowhere plus the reflected power that no link carries.
-  // The vertices' gather above is one more bounce than the sweeps ran:
-  // gather it on the elements too, so that the energy account matches.
+/// Energy: what the leaves absorb; what escapes is the direct light that
+/// lands nowhere plus the reflected power that no link carries. The
+/// vertices' gather is one more bounce than the sweeps ran: it is gathered
+/// on the elements too, so that the account matches.
+void account_energy(Hierarchy& h, SolveResult& out) {
   if (h.all.empty()) h.collect();
   gather(h);
   RgbD landed, leaving, arriving;
@@ -681,6 +595,43 @@ SolveResult solve_hierarchical(const Scene& scene, Mesh& mesh, const Visibility&
   }
   auto positive = [](const RgbD& x) { return RgbD(std::max(0.0, x.r), std::max(0.0, x.g), std::max(0.0, x.b)); };
   out.escaped = positive(out.emitted - landed) + positive(leaving - arriving);
+}
+
+}  // namespace
+
+SolveResult solve_hierarchical(const Scene& scene, Mesh& mesh, const Visibility& vis,
+                               const PairTable& pairs, const std::vector<RgbD>& direct_vertex,
+                               const SolverOptions& opt) {
+  const std::uint64_t rays0 = vis.rays_cast();
+  const DirectField field(scene, mesh, direct_vertex);
+  Context c{scene, vis, pairs, field, opt};
+  SolveResult out;
+  out.method = opt.bounces >= 0 ? "hierarchical-jacobi" : "hierarchical";
+  Hierarchy h;
+  make_roots(scene, h);
+  const double power = emitted_power(scene, out);
+  set_tolerances(c, power);
+  tbb::parallel_for(std::size_t(0), h.roots.size(), [&](std::size_t r) { init_node(c, *h.roots[r]); });
+
+  double residual = 0;
+  const int rounds = opt.bounces == 0 ? 0 : std::max(1, opt.refine_rounds);
+  for (int round = 0; round < rounds; ++round) {
+    link(c, h, round);
+    out.iterations += sweep(h, opt.bounces, opt.tolerance * std::max(power, 1e-300), residual);
+  }
+  out.residual = power > 0 && rounds > 0 ? residual / power : 0.0;
+
+  std::vector<RgbD> indirect(mesh.vertex_count());
+  if (rounds > 0) {
+    Progress progress("hierarchical display gather", mesh.vertex_count());
+    tbb::parallel_for(std::size_t(0), mesh.vertex_count(), [&](std::size_t v) {
+      indirect[v] = gather_vertex(c, h, mesh, v);
+      progress.advance();
+    });
+    progress.done();
+  }
+  write_radiosity(scene, mesh, direct_vertex, indirect);
+  account_energy(h, out);
   out.nodes = c.nodes.load();
   out.rays = vis.rays_cast() - rays0;
   return out;

@@ -1,8 +1,7 @@
-// Direct light at the mesh vertices and the radiosity solve on its elements.
+// The radiosity solve: indirect light on top of the exact direct light.
 #pragma once
 
 #include <cstdint>
-#include <functional>
 #include <string>
 #include <vector>
 
@@ -15,27 +14,6 @@ struct Mesh;
 class Visibility;
 class PairTable;
 
-struct Vec3;
-
-struct DirectOptions {
-  /// Stratified shadow rays per (vertex, light) when the pair may be occluded.
-  int light_samples = 64;
-  /// When set, the factor for a partial (light, receiver) pair at point p with
-  /// normal n, used instead of ray sampling (exact backprojection).
-  std::function<double(const Vec3& p, const Vec3& n, int light, int receiver)> partial_factor;
-};
-
-/// Irradiance H (W/m^2) from every light at a point p on `receiver` (p is
-/// evaluated as it is: pass a point inside the polygon or on its side of a
-/// D0 edge). `seed` drives the sampled mode only.
-RgbD direct_at(const Scene& scene, const Vec3& p, int receiver, const Visibility& vis,
-               const PairTable& pairs, const DirectOptions& options, std::uint64_t seed);
-
-/// Irradiance H (W/m^2) at every mesh vertex from every light: exact analytic
-/// factor for unoccluded pairs, visibility-weighted by stratified rays for
-/// partial ones, nothing for culled ones.
-std::vector<RgbD> direct_irradiance(const Scene& scene, const Mesh& mesh, const Visibility& vis,
-                                    const PairTable& pairs, const DirectOptions& options);
 
 enum class SolverMethod { shooting, gathering, hierarchical };
 
@@ -78,27 +56,20 @@ struct SolveResult {
   std::size_t nodes = 0;  // hierarchical: elements of every level
 };
 
-/// Solves for radiosity on the mesh's triangles (constant elements, point
-/// collocation at centroids with exact point-to-triangle factors), direct
-/// light taken from `direct_vertex` (H at vertices) and never re-shot. Writes
-/// per-vertex B = E + rho (H_direct + H_indirect) into mesh.radiosity, the
-/// indirect part interpolated from the elements around each vertex.
-SolveResult solve_radiosity(const Scene& scene, Mesh& mesh, const Visibility& vis,
-                            const PairTable& pairs, const std::vector<RgbD>& direct_vertex,
-                            const SolverOptions& options);
-
-/// Hierarchical radiosity (Hanrahan, Salzman & Aupperle 1991) for the
-/// indirect light: a bisection tree over each polygon's triangles, links
-/// refined by the power they carry (BF refinement) with visibility from
-/// shadow rays, Jacobi gathering with push-pull. The display vertices of
-/// `mesh` (which need not match the hierarchy) gather from the links of the
-/// element they lie in and its ancestors with exact point factors, so corners
-/// and contact regions get the point-wise indirect light, not an element
-/// average. Direct light stays exact at the vertices (`direct_vertex`); what
-/// each element reflects is the integral of its linear interpolation over
-/// the display mesh, whose edges follow the shadow boundaries.
-SolveResult solve_hierarchical(const Scene& scene, Mesh& mesh, const Visibility& vis,
-                               const PairTable& pairs, const std::vector<RgbD>& direct_vertex,
-                               const SolverOptions& options);
+/// The one entry point of the solve: the indirect light on top of the exact
+/// direct light at the vertices (`direct_vertex`, H in W/m^2, never shot
+/// again), by options.method; writes per-vertex B = E + rho (H_direct +
+/// H_indirect) into mesh.radiosity.
+///  - hierarchical (default): hierarchical radiosity (Hanrahan, Salzman &
+///    Aupperle 1991) on bisection trees over each polygon, its own solution
+///    elements, the display vertices gathering point-wise from its links;
+///  - shooting: progressive refinement with the ambient term (Cohen, Chen,
+///    Wallace & Greenberg 1988) on the display mesh's triangles as constant
+///    elements, point collocation at their centroids, a dense factor matrix;
+///  - gathering: Gauss-Seidel (Cohen & Greenberg 1985) on the same matrix.
+/// options.bounces >= 0 runs exactly that many bounces (Jacobi) whatever the
+/// method. Throws RunError for a non-finite result.
+SolveResult solve_radiosity(const Scene& scene, Mesh& mesh, const Visibility& vis, const PairTable& pairs,
+                            const std::vector<RgbD>& direct_vertex, const SolverOptions& options);
 
 }  // namespace penumbra

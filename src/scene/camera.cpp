@@ -1,6 +1,6 @@
-// The camera file of DESIGN.md §4, read with nlohmann::json. nlohmann keeps
-// no positions in the parsed value, so a field's line is found by searching
-// the text for its key: camera files are one small flat object.
+// The camera file (keys: README.md, section 'File formats'), read with nlohmann::json.
+// nlohmann keeps no positions in the parsed value, so a field's line is found by
+// searching the text for its key: camera files are one small flat object.
 #include "scene/camera.h"
 
 #include <algorithm>

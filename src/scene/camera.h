@@ -1,4 +1,4 @@
-// The camera of DESIGN.md §4: SCENE.camera.json or --camera.
+// The camera: SCENE.camera.json beside the scene, or --camera (README.md, 'File formats').
 #pragma once
 
 #include <optional>

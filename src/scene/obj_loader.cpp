@@ -1,4 +1,4 @@
-// OBJ + MTL loading on top of tinyobjloader (DESIGN.md §3).
+// OBJ + MTL loading on top of tinyobjloader (conventions: README.md, section 'File formats').
 //
 // tinyobjloader keeps no line numbers, so a light pre-scan of the text records
 // where every vertex, face, mtllib, usemtl and material colour is; messages

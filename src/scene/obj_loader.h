@@ -1,4 +1,4 @@
-// OBJ + MTL loading and validation (DESIGN.md §3).
+// OBJ + MTL loading and validation (conventions: README.md, section 'File formats').
 #pragma once
 
 #include <string>

@@ -36,6 +36,8 @@ SceneTolerances SceneTolerances::of(const Scene& scene) {
   // significant digits at best, so anything flatter is planar within what the
   // file can say.
   t.planarity = std::max(scene.size() * 1e-6, t.length);
+  t.coincident = std::max(t.length, scene.size() * 1e-7);
+  t.side_offset = 1e-7 * scene.size();
   return t;
 }
 

@@ -18,7 +18,7 @@ struct Material {
   Rgb reflectance;  // MTL Kd: diffuse reflectance rho, each channel in [0, 1)
   Rgb emission;     // MTL Ke: emitted radiance L_e (W / m^2 / sr)
   bool emissive() const { return emission.max() > 0; }
-  /// Emitted radiosity E = pi * L_e (W / m^2), DESIGN.md §3.
+  /// Emitted radiosity E = pi * L_e (W / m^2) of a Lambertian emitter.
   RgbD emitted_radiosity() const { return to_double(emission) * kPi; }
 };
 
@@ -59,6 +59,15 @@ struct Scene {
 struct SceneTolerances {
   double length = 0;     // distances below this are "the same point"
   double planarity = 0;  // faces farther than this from their plane are non-planar
+  /// Points meant to coincide in an OBJ file: exporters write 6-7
+  /// significant digits, so such points may differ by ~1e-7 of the scene;
+  /// `length` is the floor. Conforming and welding use it.
+  double coincident = 0;
+  /// A vertex copy on a D0 edge is evaluated this far (1e-7 of the scene)
+  /// inside its own side, so each copy gets the limit from that side. It
+  /// moves a smooth value by a relative O(1e-7), far below every tolerance
+  /// of the pipeline, and it is far above the rounding of the coordinates.
+  double side_offset = 0;
   static SceneTolerances of(const Scene& scene);
 };
 

@@ -1,4 +1,4 @@
-#include "radiosity/shaft.h"
+#include "visibility/shaft.h"
 
 #include <algorithm>
 
@@ -124,6 +124,37 @@ const std::vector<int>* PairTable::occluders(int source, int receiver) const {
   return &occluders_[std::size_t(row) * n_ + std::size_t(receiver)];
 }
 
+namespace {
+
+/// Does the segment a + t d, t in [0, 1], meet the box grown by r (slab test)?
+bool segment_meets_box(const Vec3& a, const Vec3& d, const Bounds3& box, double r) {
+  double t0 = 0, t1 = 1;
+  for (int k = 0; k < 3; ++k) {
+    const double lo = box.lo[k] - r, hi = box.hi[k] + r;
+    if (d[k] == 0) {
+      if (a[k] < lo || a[k] > hi) return false;
+      continue;
+    }
+    double u = (lo - a[k]) / d[k], v = (hi - a[k]) / d[k];
+    if (u > v) std::swap(u, v);
+    t0 = std::max(t0, u);
+    t1 = std::min(t1, v);
+    if (t0 > t1) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+bool capsule_may_block(const Scene& scene, const Vec3& a, const Vec3& b, double radius,
+                       const std::vector<int>* occluders) {
+  if (!occluders) return true;
+  const Vec3 d = b - a;
+  for (int o : *occluders)
+    if (segment_meets_box(a, d, scene.polygons[std::size_t(o)].bounds, radius)) return true;
+  return false;
+}
+
 PairTable::Counts PairTable::light_pair_counts() const {
   Counts c;
   for (int l : scene_->lights)
@@ -134,7 +165,6 @@ PairTable::Counts PairTable::light_pair_counts() const {
         case PairClass::culled: ++c.culled; break;
         case PairClass::unoccluded: ++c.unoccluded; break;
         case PairClass::partial: ++c.partial; break;
-        case PairClass::umbra: ++c.umbra; break;
       }
     }
   return c;

@@ -15,7 +15,6 @@ enum class PairClass : std::uint8_t {
   culled,      // back-facing or out of reach: no energy is exchanged
   unoccluded,  // nothing can block it: exact factor, no shadow rays
   partial,     // some polygon lies in the shaft: shadow work needed
-  umbra,       // fully hidden (set by the discontinuity mesher when it proves it)
 };
 
 /// The convex hull of two polygons as a set of planes, each keeping the hull
@@ -44,6 +43,14 @@ bool pair_faces_away(const Scene& scene, int source, int receiver, double tol);
 PairClass classify_pair(const Scene& scene, int source, int receiver,
                         std::vector<int>* occluders = nullptr);
 
+/// Element-level culling inside a pair that may be occluded: every segment
+/// from a point within r_a of `a` to a point within r_b of `b` stays inside
+/// the capsule of radius `radius` = r_a + r_b around the segment ab, so an
+/// occluder whose bounding box, grown by that radius, misses the segment
+/// cannot block any of them. Null `occluders`: anything may block.
+bool capsule_may_block(const Scene& scene, const Vec3& a, const Vec3& b, double radius,
+                       const std::vector<int>* occluders);
+
 /// Classes of every polygon pair, computed once; source-major.
 class PairTable {
  public:
@@ -57,6 +64,8 @@ class PairTable {
   /// block it. Never null for a light: light rows are always computed.
   const std::vector<int>* occluders(int source, int receiver) const;
   struct Counts {
+    /// umbra: partial pairs whose receiver proves wholly hidden after meshing
+    /// (counted by the pipeline; classification never yields it).
     std::size_t total = 0, culled = 0, unoccluded = 0, partial = 0, umbra = 0;
   };
   /// Counts over the (light, receiver) pairs, as the report wants them.

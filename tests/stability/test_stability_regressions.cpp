@@ -30,7 +30,7 @@
 #include "meshing/cdt.h"
 #include "meshing/discontinuity.h"
 #include "meshing/mesher.h"
-#include "radiosity/shaft.h"
+#include "visibility/shaft.h"
 #include "stability_util.h"
 #include "visibility/visibility.h"
 

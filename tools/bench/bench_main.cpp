@@ -4,6 +4,7 @@
 
 #include <tbb/global_control.h>
 
+#include "meshing/backprojection.h"
 #include "meshing/discontinuity.h"
 #include "meshing/events_internal.h"
 #include "meshing/mesher.h"
@@ -143,20 +144,16 @@ void BM_SolveCornell(benchmark::State& state) {
   MeshingOptions mo;
   mo.max_edge = 60;
   static const Mesh base = mesh_discontinuity(scene, *bvh, pairs, mo, {}).mesh;
-  DirectOptions dopt;
-  dopt.partial_factor = [&](const Vec3& p, const Vec3& n, int l, int r) {
-    return visible_light_factor(scene, p, n, l, *pairs.occluders(l, r)).factor;
-  };
-  static const std::vector<RgbD> direct = direct_irradiance(scene, base, *bvh, pairs, dopt);
-  SolverOptions so;
-  so.method = state.range(0) == 0 ? SolverMethod::hierarchical : SolverMethod::shooting;
-  so.bounces = int(state.range(1));
-  so.min_element_edge = 30;
+  MeshCommandOptions options;
+  static const std::vector<RgbD> direct =
+      direct_irradiance(scene, base, *bvh, pairs, direct_options(options, scene, pairs));
+  options.solver.method = state.range(0) == 0 ? SolverMethod::hierarchical : SolverMethod::shooting;
+  options.solver.bounces = int(state.range(1));
+  const SolverOptions so = solver_options(options, mo.max_edge);
   SolveResult r;
   for (auto _ : state) {
     Mesh m = base;
-    r = so.method == SolverMethod::hierarchical ? solve_hierarchical(scene, m, *bvh, pairs, direct, so)
-                                                : solve_radiosity(scene, m, *bvh, pairs, direct, so);
+    r = solve_radiosity(scene, m, *bvh, pairs, direct, so);
   }
   state.counters["iterations"] = r.iterations;
   state.counters["links"] = double(r.links);

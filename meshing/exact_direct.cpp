@@ -1,0 +1,15 @@
+// The exact-direct-light hook, kept out of backprojection.cpp so that the
+// CGAL translation unit does not depend on the pair table.
+#include "meshing/backprojection.h"
+#include "visibility/shaft.h"
+
+namespace penumbra {
+
+DirectOptions exact_direct_options(const Scene& scene, const PairTable& pairs, DirectOptions base) {
+  base.partial_factor = [&scene, &pairs](const Vec3& p, const Vec3& n, int light, int receiver) {
+    return visible_light_factor(scene, p, n, light, *pairs.occluders(light, receiver));
+  };
+  return base;
+}
+
+}  // namespace penumbra

@@ -1,0 +1,39 @@
+// The one visibility estimate of the solvers: what fraction of the exchange
+// between two surfaces gets through, from shadow rays between sample points.
+#pragma once
+
+#include <algorithm>
+
+#include "geometry/vec.h"
+#include "util/random.h"
+#include "visibility/visibility.h"
+
+namespace penumbra {
+
+/// Kernel-weighted visibility (the estimator of Wallace, Elmquist & Haines
+/// 1989's ray-cast form factors, normalised): `samples` rays between points
+/// drawn by sample_a(rng) on a surface with normal na and sample_b(rng) on
+/// one with normal nb (drawn in that order, a then b, per ray), each
+/// weighted by the point-to-point form-factor kernel cos(a) cos(b) / r^2.
+/// A ray between close points, which carry most of the exchange, counts
+/// more than one between far corners: an unweighted fraction darkens contact
+/// regions, where the close pairs see each other. 1 when no sample pair
+/// faces each other (the factor is then about 0 anyway).
+template <class SampleA, class SampleB>
+double weighted_visibility(const Visibility& vis, SampleA&& sample_a, const Vec3& na, SampleB&& sample_b,
+                           const Vec3& nb, int samples, Rng& rng) {
+  double seen = 0, total = 0;
+  for (int s = 0; s < std::max(1, samples); ++s) {
+    const Vec3 a = sample_a(rng);
+    const Vec3 b = sample_b(rng);
+    const Vec3 d = b - a;
+    const double r2 = dot(d, d);
+    const double w = r2 > 0 ? std::max(0.0, dot(na, d)) * std::max(0.0, -dot(nb, d)) / (r2 * r2) : 0.0;
+    if (!(w > 0)) continue;
+    total += w;
+    if (!vis.occluded(a, b)) seen += w;
+  }
+  return total > 0 ? seen / total : 1.0;
+}
+
+}  // namespace penumbra
