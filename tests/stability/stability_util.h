@@ -26,6 +26,7 @@
 #include <vector>
 
 #include <tbb/global_control.h>
+#include <tbb/task_arena.h>
 
 #include "direct_truth.h"
 #include "geometry/mesh.h"
@@ -416,8 +417,9 @@ inline DirectFigures expect_direct_matches_truth(const Scene& scene, const Mesh&
 /// reflectance, whose H is recoverable as (B - E) / rho), from a direct-only
 /// run: the mean of the vertex values times the area of each triangle, which
 /// is what the solver starts from. It can never exceed what the lights emit.
-inline double direct_incident_power(const Scene& scene, const Mesh& mesh) {
+inline double direct_incident_power(const Scene& scene, const Mesh& mesh, std::vector<double>* per_polygon = nullptr) {
   double sum = 0;
+  if (per_polygon) per_polygon->assign(scene.polygons.size(), 0.0);
   for (std::size_t t = 0; t < mesh.triangle_count(); ++t) {
     const Material& m = scene.material_of(mesh.triangle_polygon[t]);
     if (!(m.reflectance.r > 0)) continue;
@@ -425,6 +427,7 @@ inline double direct_incident_power(const Scene& scene, const Mesh& mesh) {
     for (int v : mesh.triangles[t])
       h += (double(mesh.radiosity[std::size_t(v)].r) - double(m.emission.r) * kPi) / double(m.reflectance.r);
     sum += h / 3 * mesh.triangle_area(t);
+    if (per_polygon) (*per_polygon)[std::size_t(mesh.triangle_polygon[t])] += h / 3 * mesh.triangle_area(t);
   }
   return sum;
 }
@@ -478,6 +481,7 @@ class BruteRays {
 
 struct McFraction {
   double fraction = 0, sigma = 0;
+  std::vector<double> per_polygon;  // fraction of the emitted power landing on each polygon first
 };
 
 /// Fraction of the lights' emitted power (red) whose first hit is the front
@@ -487,6 +491,7 @@ struct McFraction {
 inline McFraction mc_incident_fraction(const Scene& scene, int rays, std::uint64_t seed) {
   const BruteRays tracer(scene);
   double total = 0, landed = 0, var = 0;
+  std::vector<double> per_polygon(scene.polygons.size(), 0.0);
   for (int l : scene.lights) {
     const ScenePolygon& light = scene.polygons[std::size_t(l)];
     const double power = double(scene.material_of(l).emission.r) * kPi * light.area;
@@ -507,14 +512,18 @@ inline McFraction mc_incident_fraction(const Scene& scene, int rays, std::uint64
       const int hit = tracer.first_hit(o, dir);
       if (hit < 0 || hit == l) continue;
       const ScenePolygon& q = scene.polygons[std::size_t(hit)];
-      if (scene.material_of(hit).reflectance.r > 0 && dot(dir, q.normal) < 0) ++hits;
+      if (scene.material_of(hit).reflectance.r > 0 && dot(dir, q.normal) < 0) {
+        ++hits;
+        per_polygon[std::size_t(hit)] += power / rays;
+      }
     }
     const double p = double(hits) / rays;
     total += power;
     landed += power * p;
     var += power * power * p * (1 - p) / rays;
   }
-  return {total > 0 ? landed / total : 0, total > 0 ? std::sqrt(var) / total : 0};
+  for (double& f : per_polygon) f = total > 0 ? f / total : 0;
+  return {total > 0 ? landed / total : 0, total > 0 ? std::sqrt(var) / total : 0, per_polygon};
 }
 
 // ---------------------------------------------------------------------------
@@ -571,10 +580,18 @@ inline VertexMatch compare_shared_vertices(const Scene& a, const Mesh& ma, const
 // ---------------------------------------------------------------------------
 // Runs and bytes.
 
-/// run_mesh_stage with TBB limited to `threads`.
+/// run_mesh_stage on exactly `threads` TBB threads: the global limit set to
+/// it (which may exceed the cores, so 2 threads run even where the process
+/// is pinned to one core) and an arena of that size.
 inline LitScene run_with_threads(const Scene& scene, const MeshCommandOptions& options, int threads) {
   const tbb::global_control gc(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
-  return run_mesh_stage(scene, options);
+  tbb::task_arena arena(threads);
+  LitScene out;
+  arena.execute([&] {
+    EXPECT_EQ(tbb::this_task_arena::max_concurrency(), threads);
+    out = run_mesh_stage(scene, options);
+  });
+  return out;
 }
 
 /// The lit PLY as `penumbra mesh` writes it (exposure from the radiance, as

@@ -88,24 +88,26 @@ TEST(StabilityRegression, TraceOneUlpInsideTheBoundaryIsDropped) {
   EXPECT_EQ(arr.edges.size(), 1u);
 }
 
-/// Floor, 1 x 1 light at y = 3, and the given occluders (white), meshed by
-/// mesh_discontinuity at max_edge size / 12 (no adaptive refinement).
+/// Floor, a light (the 1 x 1 square at y = 3 unless given) and the given
+/// occluders (white), meshed by mesh_discontinuity at max_edge size / k (no
+/// adaptive refinement).
 struct Meshed {
   Scene scene;
   DiscontinuityMesh dm;
 };
-Meshed mesh_scene(const std::vector<std::vector<Vec3>>& occluders) {
+Meshed mesh_scene(const std::vector<std::vector<Vec3>>& occluders, double k = 12,
+                  std::vector<Vec3> light = {{-0.5, 3, -0.5}, {0.5, 3, -0.5}, {0.5, 3, 0.5}, {-0.5, 3, 0.5}}) {
   test::SceneBuilder b;
   const int white = b.material("white", {0.5f, 0.5f, 0.5f});
   const int lamp = b.material("lamp", {0, 0, 0}, {10, 10, 10});
   b.polygon({{-2, 0, -2}, {-2, 0, 2}, {2, 0, 2}, {2, 0, -2}}, white);
-  b.polygon({{-0.5, 3, -0.5}, {0.5, 3, -0.5}, {0.5, 3, 0.5}, {-0.5, 3, 0.5}}, lamp);
+  b.polygon(std::move(light), lamp);
   for (const auto& o : occluders) b.polygon(o, white);
   Meshed m{b.build(), {}};
   const auto vis = build_scene_visibility(m.scene);
   const PairTable pairs(m.scene);
   MeshingOptions mo;
-  mo.max_edge = m.scene.size() / 12;
+  mo.max_edge = m.scene.size() / k;
   m.dm = mesh_discontinuity(m.scene, *vis, pairs, mo);
   return m;
 }
@@ -122,11 +124,23 @@ TEST(StabilityRegression, OccludersSharingAnEdgeMeshTheFloorOnce) {
 }
 
 TEST(StabilityRegression, LowOccluderEdgeDoesNotRefineToItsPenumbraWidth) {
-  // Random scene 1's triangle, 0.21-0.49 above the floor: its penumbra
-  // lines on the floor are 3.5e-4 apart over 0.85.
-  const Meshed m = mesh_scene({{{0.79331774551805367, 0.20933903381044591, 0.47534700084404335},
-                                {0.034472554194676153, 0.21801753180652103, 0.6993812785879413},
-                                {0.38471006159528487, 0.48732891936603107, 0.51370577595118383}}});
+  // Random scene 1 of StabilityProperty, at max_edge size / 8: the triangle
+  // 0.21-0.49 above the floor casts penumbra lines 3.5e-4 apart over 0.85.
+  const Meshed m = mesh_scene(
+      {{{0.54972772962592387, 1.3169062924824659, 1.2056689224854231},
+        {0.20698551468607487, 2.0203891639287059, 0.89751485435429657},
+        {0.28888698034336663, 1.8154228614206218, 1.3070898350555959}},
+       {{0.3896455576154676, 1.9042143456766008, -0.65024862952970897},
+        {0.62535309701281516, 2.3369025066694564, -0.80694702990192546},
+        {0.53012150024151505, 2.0408602351158875, -0.4297909909472773}},
+       {{0.79331774551805367, 0.20933903381044591, 0.47534700084404335},
+        {0.034472554194676153, 0.21801753180652103, 0.6993812785879413},
+        {0.38471006159528487, 0.48732891936603107, 0.51370577595118383}}},
+      8,
+      {{0.010622236775036514, 3.0901447914479223, -0.15279079685123817},
+       {-0.70970301942006409, 3.0215406714019077, -0.41168206565239962},
+       {-0.83889371332692686, 2.9111982901642182, -0.69545090719921343},
+       {-0.1185684571318262, 2.9798024102102327, -0.4365596383980519}});
   stability::expect_valid_partition(m.scene, m.dm.mesh, "low triangle");
   EXPECT_LT(vertices_of(m.dm.mesh, 0), 2000u) << "was 8376";
 }
@@ -161,7 +175,7 @@ TEST(StabilityRegression, SliverPolygonRefinesToTheFloorOnly) {
   // vertex budget); with the floor max_edge / 64 they stop at 640.
   const PolygonCdtOutput out = triangulate_constrained(strip(1e-4, 0.1));
   EXPECT_FALSE(out.refinement_truncated);
-  EXPECT_LT(out.positions.size(), 3000u);
+  EXPECT_LT(out.positions.size(), 3000u);  // was 10242
   EXPECT_NEAR(area_of(out), 1e-4, 1e-12);
   for (const auto& t : out.triangles)
     EXPECT_GT(dot(cross(out.positions[std::size_t(t[1])] - out.positions[std::size_t(t[0])],
@@ -176,7 +190,7 @@ TEST(StabilityRegression, CloseParallelConstraintsRefineToTheFloorOnly) {
                              {{{0, 0.5, 0}, {1, 0.5, 0}, 2}, {{0, 0.5001, 0}, {1, 0.5001, 0}, 2}});
   const PolygonCdtOutput out = triangulate_constrained(in);
   EXPECT_FALSE(out.refinement_truncated);
-  EXPECT_LT(out.positions.size(), 8000u);  // 4432: 640 points per line, graded out to max_edge
+  EXPECT_LT(out.positions.size(), 8000u);  // 4432 (640 points per line, graded out); was 16842
   EXPECT_NEAR(area_of(out), 1.0, 1e-12);
   double covered = 0;
   for (const auto& e : out.constrained_edges) covered += distance(e.a, e.b);
