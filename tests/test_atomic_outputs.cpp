@@ -27,7 +27,7 @@
 #include <optional>
 #include <thread>
 
-#include "test_util.h"
+#include "support/run.h"
 
 extern char** environ;
 
@@ -37,16 +37,8 @@ namespace {
 namespace fs = std::filesystem;
 using test::TempDir;
 
-std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-void spit(const std::string& path, const std::string& bytes) {
-  std::ofstream(path, std::ios::binary | std::ios::trunc) << bytes;
-}
+using test::slurp;
+using test::spit;
 
 std::vector<std::string> listing(const fs::path& dir) {
   std::vector<std::string> names;

@@ -13,7 +13,8 @@
 #include "meshing/discontinuity.h"
 #include "radiosity/form_factor.h"
 #include "scene/scene.h"
-#include "test_util.h"
+#include "support/direct_truth.h"
+#include "support/scene_builder.h"
 
 namespace penumbra {
 namespace {
@@ -81,30 +82,6 @@ double region_factor(const LitScene& s, const Vec3& p, const Vec3& n, const Loop
 
 // --- brute force ----------------------------------------------------------------
 
-/// Does the open segment (p, y) cross the planar polygon? Exact in the sense
-/// of a direct plane intersection and an even-odd test, no acceleration.
-bool segment_hits(const Vec3& p, const Vec3& y, const ScenePolygon& poly) {
-  const Vec3 d = y - p, m = poly.normal;
-  const double den = dot(m, d);
-  if (den == 0) return false;
-  const double t = dot(m, poly.vertices[0] - p) / den;
-  if (!(t > 1e-12 && t < 1 - 1e-12)) return false;
-  const Vec3 x = p + d * t;
-  int axis = 0;
-  if (std::abs(m.y) > std::abs(m[axis])) axis = 1;
-  if (std::abs(m.z) > std::abs(m[axis])) axis = 2;
-  const int i0 = (axis + 1) % 3, i1 = (axis + 2) % 3;
-  bool inside = false;
-  const auto& v = poly.vertices;
-  for (std::size_t a = 0, k = v.size(), b = k - 1; a < k; b = a++) {
-    const double ya = v[a][i1], yb = v[b][i1];
-    if ((ya > x[i1]) == (yb > x[i1])) continue;
-    const double xc = v[a][i0] + (x[i1] - ya) / (yb - ya) * (v[b][i0] - v[a][i0]);
-    if (x[i0] < xc) inside = !inside;
-  }
-  return inside;
-}
-
 struct Estimate {
   double mean = 0, sigma = 0;
   long hidden = 0, seen = 0;  // light samples hidden / seen from p (any kernel)
@@ -118,13 +95,13 @@ Estimate monte_carlo(const LitScene& s, const Vec3& p, const Vec3& n, int sample
   const double area = length(cross(e1, e2));
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u01(0, 1);
+  const std::vector<int> skip{0, s.light};  // every polygon but the floor and the light: the occluders
+  const test::BruteOcclusion occ(s.scene, skip);
   Estimate est;
   double sum = 0, sum2 = 0;
   for (int i = 0; i < samples; ++i) {
     const Vec3 y = o + e1 * u01(rng) + e2 * u01(rng);
-    bool blocked = false;
-    for (int occ : s.occluders)
-      if (segment_hits(p, y, s.scene.polygons[std::size_t(occ)])) { blocked = true; break; }
+    const bool blocked = occ.blocked(p, y);
     blocked ? ++est.hidden : ++est.seen;
     if (blocked) continue;
     const Vec3 r = y - p;

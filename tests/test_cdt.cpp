@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "meshing/cdt.h"
+#include "support/mesh_checks.h"
 
 namespace penumbra {
 namespace {
@@ -17,17 +18,9 @@ PolygonCdtInput square_with(std::vector<KindedSegment> constraints, double max_e
   return in;
 }
 
-double total_area(const PolygonCdtOutput& out) {
-  double a = 0;
-  for (const auto& t : out.triangles)
-    a += 0.5 * length(cross(out.positions[std::size_t(t[1])] - out.positions[std::size_t(t[0])],
-                            out.positions[std::size_t(t[2])] - out.positions[std::size_t(t[0])]));
-  return a;
-}
-
 TEST(Cdt, InteriorConstraintKeepsItsKindThroughRefinement) {
   const auto out = triangulate_constrained(square_with({{{0.2, 0.3, 0}, {0.8, 0.6, 0}, 2}}, 0.1));
-  EXPECT_NEAR(total_area(out), 1.0, 1e-12);
+  EXPECT_NEAR(test::triangulated_area(out), 1.0, 1e-12);
   double covered = 0;
   for (const auto& e : out.constrained_edges) {
     EXPECT_EQ(e.kind, 2);
@@ -39,7 +32,7 @@ TEST(Cdt, InteriorConstraintKeepsItsKindThroughRefinement) {
 TEST(Cdt, CrossingConstraintsAndBoundaryEnds) {
   const auto out = triangulate_constrained(square_with(
       {{{0, 0.5, 0}, {1, 0.5, 0}, 1}, {{0.5, 0.1, 0}, {0.5, 0.9, 0}, 2}}, 0.2));
-  EXPECT_NEAR(total_area(out), 1.0, 1e-12);
+  EXPECT_NEAR(test::triangulated_area(out), 1.0, 1e-12);
 }
 
 TEST(Cdt, D0EdgeDuplicatesItsVertices) {

@@ -7,7 +7,7 @@
 
 #include "io/image.h"
 #include "io/ply.h"
-#include "test_util.h"
+#include "support/run.h"
 
 namespace penumbra {
 namespace {
@@ -58,6 +58,13 @@ std::vector<BadInput> bad_inputs() {
       {"malformed_camera", obj, kMtl, "{\"eye\": [0, 0,\n  oops ]}", "scene.camera.json", 2, ""},
       {"camera_missing_key", obj, kMtl, R"({"eye":[0,0,1],"look_at":[0,0,0]})", "scene.camera.json", 0, "missing key"},
   };
+}
+
+/// small_obj with a floating square occluder between the floor and the light.
+std::string small_obj_with_occluder() {
+  return small_obj() +
+         "v 0.4 0.5 0.4\nv 0.6 0.5 0.4\nv 0.6 0.5 0.6\nv 0.4 0.5 0.6\n"
+         "usemtl white\nf 9 12 11 10\n";
 }
 
 class CliBadInput : public ::testing::TestWithParam<BadInput> {};
@@ -155,9 +162,7 @@ TEST(Cli, ThreadsGiveIdenticalBytes) {
   TempDir dir;
   // With an occluder, so shadow events, backprojection and adaptive
   // refinement all run in parallel.
-  const std::string obj = dir.write("scene.obj", small_obj() +
-                                                     "v 0.4 0.5 0.4\nv 0.6 0.5 0.4\nv 0.6 0.5 0.6\nv 0.4 0.5 0.6\n"
-                                                     "usemtl white\nf 9 12 11 10\n");
+  const std::string obj = dir.write("scene.obj", small_obj_with_occluder());
   dir.write("scene.mtl", kMtl);
   dir.write("scene.camera.json", kCamera);
   for (const std::string t : {"1", "2"}) {
@@ -167,10 +172,7 @@ TEST(Cli, ThreadsGiveIdenticalBytes) {
                                            dir);
     ASSERT_EQ(r.exit_code, 0) << r.err;
   }
-  auto bytes = [&](const std::string& n) {
-    std::ifstream in(dir.file(n), std::ios::binary);
-    return std::string(std::istreambuf_iterator<char>(in), {});
-  };
+  auto bytes = [&](const std::string& n) { return test::slurp(dir.file(n)); };
   EXPECT_EQ(bytes("t1.ply"), bytes("t2.ply"));
   EXPECT_EQ(bytes("t1.exr"), bytes("t2.exr"));
 }
@@ -184,9 +186,7 @@ namespace {
 TEST(Cli, SvgDrawsOneReceiver) {
   TempDir dir;
   // The floor of small_obj with a floating occluder between it and the light.
-  const std::string obj = dir.write("scene.obj", small_obj() +
-                                                     "v 0.4 0.5 0.4\nv 0.6 0.5 0.4\nv 0.6 0.5 0.6\nv 0.4 0.5 0.6\n"
-                                                     "usemtl white\nf 9 12 11 10\n");
+  const std::string obj = dir.write("scene.obj", small_obj_with_occluder());
   dir.write("scene.mtl", kMtl);
   const std::string svg = dir.file("floor.svg");
   RunResult r = test::run_penumbra("svg '" + obj + "' -o '" + svg + "' --polygon 0 --max-edge 0.2 --quiet", dir);

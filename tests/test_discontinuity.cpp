@@ -3,7 +3,7 @@
 // computed independently here:
 //  - vertex radiosity (direct light only) against a stratified Monte Carlo
 //    integral over the light with brute-force double-precision visibility
-//    (tests/direct_truth.h: no Embree, no shaft culling, no backprojection);
+//    (tests/support/direct_truth.h: no Embree, no shaft culling, no backprojection);
 //  - the mesh is a valid, conforming triangulation;
 //  - every traced segment is a union of mesh edges;
 //  - the light's visibility class is constant inside every triangle (and a
@@ -23,20 +23,25 @@
 #include <memory>
 #include <set>
 
-#include "direct_truth.h"
 #include "meshing/discontinuity.h"
 #include "meshing/mesher.h"
 #include "pipeline/pipeline.h"
 #include "radiosity/form_factor.h"
 #include "radiosity/shaft.h"
-#include "test_util.h"
+#include "support/direct_truth.h"
+#include "support/mesh_checks.h"
+#include "support/run.h"
+#include "support/scene_builder.h"
 #include "util/random.h"
 #include "visibility/visibility.h"
 
 namespace penumbra {
 namespace {
 
+using test::horizontal;
 using test::SceneBuilder;
+using test::seconds_since;
+using test::vertices_at;
 
 constexpr int kFloor = 0, kLight = 1;
 constexpr double kMaxEdge = 0.35;
@@ -55,13 +60,6 @@ const char* scene_name(int id) {
     case kStacked: return "(d) two stacked squares";
     default: return "(open) floor + light";
   }
-}
-
-/// Horizontal quad [x0, x1] x [z0, z1] at height y, facing up or down.
-std::vector<Vec3> horizontal(double x0, double x1, double z0, double z1, double y, bool up) {
-  std::vector<Vec3> v{{x0, y, z0}, {x0, y, z1}, {x1, y, z1}, {x1, y, z0}};  // normal +y
-  if (!up) std::reverse(v.begin(), v.end());
-  return v;
 }
 
 /// Polygon 0: the floor [-2, 2]^2 at y = 0 facing +y; polygon 1: the light
@@ -117,10 +115,6 @@ MeshCommandOptions direct_only(MeshMethod m, double max_edge) {
   // error-driven refinement (--adaptive 4) on the shadowed receivers.
   if (m == MeshMethod::discontinuity) o.adaptive_passes = 4;
   return o;
-}
-
-double seconds_since(std::chrono::steady_clock::time_point t) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
 }
 
 std::size_t floor_vertices(const Mesh& m) {
@@ -210,146 +204,17 @@ const Matched& get_matched_uniform(int id, double max_edge = kMaxEdge) {
 }
 
 // ---------------------------------------------------------------------------
-// Validity helpers (ideas from test_mesher.cpp, written for meshes with D0
-// vertex copies).
+// Validity at this suite's tolerances (tests/support/mesh_checks.h): 1e-9 of
+// the scene's size for positions, 1e-9 of each polygon's area for the sum of
+// its triangles', and no degenerate triangle (twice the area over the
+// longest edge squared, ~ the smallest angle in radians, at least 1e-6).
 
-Frame frame_of(const ScenePolygon& poly) { return Frame::from_polygon(poly.vertices); }
-
-std::vector<Vec2> loop_of(const ScenePolygon& poly, const Frame& f) {
-  std::vector<Vec2> loop;
-  for (const Vec3& v : poly.vertices) loop.push_back(f.to_local(v));
-  return loop;
-}
-
-double outline_distance(const std::vector<Vec2>& loop, const Vec2& q) {
-  double d = HUGE_VAL;
-  for (std::size_t i = 0; i < loop.size(); ++i)
-    d = std::min(d, segment_distance(loop[i], loop[(i + 1) % loop.size()], q));
-  return d;
-}
-
-bool inside_or_on(const std::vector<Vec2>& loop, const Vec2& q, double tol) {
-  return point_in_polygon(loop, q) || outline_distance(loop, q) <= tol;
-}
-
-/// Both ends of [a, b] within tol of one outline edge of the polygon.
-bool on_outline_edge(const ScenePolygon& poly, const Vec3& a, const Vec3& b, double tol) {
-  const auto& v = poly.vertices;
-  for (std::size_t i = 0; i < v.size(); ++i) {
-    const Vec3 &p = v[i], &q = v[(i + 1) % v.size()];
-    if (segment_distance(p, q, a) <= tol && segment_distance(p, q, b) <= tol) return true;
-  }
-  return false;
-}
-
-bool on_outline(const ScenePolygon& poly, const Vec3& x, double tol) { return on_outline_edge(poly, x, x, tol); }
-
-/// Every triangle on its polygon's plane and inside it, counter-clockwise
-/// about the polygon's normal, no directed edge used twice, and the areas of
-/// each polygon's triangles summing to its area.
-/// Also no degenerate triangle: twice the area over the longest edge squared
-/// (~ the smallest angle, in radians) at least 1e-6; the smallest is returned.
 double expect_valid_partition(const Scene& scene, const Mesh& mesh, const std::string& what) {
-  const double tol = scene.size() * 1e-9;
-  EXPECT_EQ(mesh.vertex_polygon.size(), mesh.vertex_count());
-  EXPECT_EQ(mesh.triangle_polygon.size(), mesh.triangle_count());
-  if (mesh.vertex_polygon.size() != mesh.vertex_count() || mesh.triangle_polygon.size() != mesh.triangle_count())
-    return 0;
-  std::vector<double> area(scene.polygons.size(), 0.0);
-  std::vector<Frame> frames;
-  std::vector<std::vector<Vec2>> loops;
-  for (const auto& poly : scene.polygons) {
-    frames.push_back(frame_of(poly));
-    loops.push_back(loop_of(poly, frames.back()));
-  }
-  std::set<std::pair<int, int>> directed;
-  std::size_t bad_plane = 0, bad_inside = 0, bad_orient = 0, bad_poly = 0, dup_edges = 0, degenerate = 0;
-  double thinnest = HUGE_VAL;
-  for (std::size_t t = 0; t < mesh.triangle_count(); ++t) {
-    const int p = mesh.triangle_polygon[t];
-    const auto& poly = scene.polygons[std::size_t(p)];
-    const auto& f = mesh.triangles[t];
-    for (int k = 0; k < 3; ++k) {
-      const std::size_t v = std::size_t(f[std::size_t(k)]);
-      if (mesh.vertex_polygon[v] != p) ++bad_poly;
-      if (std::abs(poly.plane.signed_distance(mesh.positions[v])) > tol) ++bad_plane;
-      if (!inside_or_on(loops[std::size_t(p)], frames[std::size_t(p)].to_local(mesh.positions[v]), tol))
-        ++bad_inside;
-      if (!directed.insert({f[std::size_t(k)], f[std::size_t((k + 1) % 3)]}).second) ++dup_edges;
-    }
-    const Vec3 n = cross(mesh.positions[std::size_t(f[1])] - mesh.positions[std::size_t(f[0])],
-                         mesh.positions[std::size_t(f[2])] - mesh.positions[std::size_t(f[0])]);
-    if (!(dot(n, poly.normal) > 0)) ++bad_orient;
-    double longest = 0;
-    for (int k = 0; k < 3; ++k)
-      longest = std::max(longest, distance(mesh.positions[std::size_t(f[std::size_t(k)])],
-                                           mesh.positions[std::size_t(f[std::size_t((k + 1) % 3)])]));
-    const double thin = 2 * mesh.triangle_area(t) / (longest * longest);
-    thinnest = std::min(thinnest, thin);
-    if (!(thin >= 1e-6)) {
-      ++degenerate;
-      if (degenerate <= 3)
-        ADD_FAILURE() << what << ": degenerate triangle " << t << " on polygon " << p << " at "
-                      << mesh.triangle_centroid(t) << ", area " << mesh.triangle_area(t) << ", longest edge "
-                      << longest;
-    }
-    if (!point_in_polygon(loops[std::size_t(p)], frames[std::size_t(p)].to_local(mesh.triangle_centroid(t))))
-      ++bad_inside;
-    area[std::size_t(p)] += mesh.triangle_area(t);
-  }
-  EXPECT_EQ(bad_poly, 0u) << what << ": triangle vertices of another polygon";
-  EXPECT_EQ(bad_plane, 0u) << what << ": vertices off their polygon's plane";
-  EXPECT_EQ(bad_inside, 0u) << what << ": vertices or centroids outside their polygon";
-  EXPECT_EQ(bad_orient, 0u) << what << ": flipped or degenerate triangles";
-  EXPECT_EQ(dup_edges, 0u) << what << ": directed edges used twice (overlap or fold)";
-  EXPECT_EQ(degenerate, 0u) << what << ": degenerate (zero-area) triangles";
-  for (std::size_t p = 0; p < area.size(); ++p)
-    EXPECT_NEAR(area[p], scene.polygons[p].area, scene.polygons[p].area * 1e-9) << what << ", polygon " << p;
-  return thinnest;
+  return test::expect_valid_partition(scene, mesh, what, {scene.size() * 1e-9, 1e-9, 1e-6}).thinnest;
 }
 
-/// T-vertices: a vertex strictly inside an open edge (a) of its own
-/// polygon's triangulation (a crack inside one polygon, e.g. along a D0 edge
-/// whose two sides disagree), or (b) lying on the outline of another
-/// polygon's open edge while being on its own polygon's outline (the two
-/// polygons share that stretch of boundary). A vertex inside its own
-/// polygon is not checked against other polygons: the box's bottom edges
-/// touch the floor's interior, which needs no shared points.
 std::size_t count_t_vertices(const Scene& scene, const Mesh& mesh, std::size_t* shared_checked = nullptr) {
-  const double tol = scene.size() * 1e-9;
-  std::vector<char> vertex_on_outline(mesh.vertex_count());
-  for (std::size_t v = 0; v < mesh.vertex_count(); ++v)
-    vertex_on_outline[v] = on_outline(scene.polygons[std::size_t(mesh.vertex_polygon[v])], mesh.positions[v], tol);
-  std::size_t bad = 0, checked = 0;
-  for (const auto& e : test::open_edges(mesh)) {
-    const int p = mesh.vertex_polygon[std::size_t(e[0])];
-    const Vec3& a = mesh.positions[std::size_t(e[0])];
-    const Vec3& b = mesh.positions[std::size_t(e[1])];
-    const bool outline_edge = on_outline_edge(scene.polygons[std::size_t(p)], a, b, tol);
-    for (std::size_t v = 0; v < mesh.vertex_count(); ++v) {
-      const int q = mesh.vertex_polygon[v];
-      if (q != p && !(outline_edge && vertex_on_outline[v])) continue;
-      const Vec3& x = mesh.positions[v];
-      if (distance(x, a) <= tol || distance(x, b) <= tol) continue;
-      if (segment_distance(a, b, x) <= tol) {
-        ++bad;
-        if (bad <= 5)
-          ADD_FAILURE() << "T-vertex " << x << " (polygon " << q << ") inside edge " << a << " - " << b
-                        << " of polygon " << p;
-      }
-      if (q != p) ++checked;
-    }
-  }
-  if (shared_checked) *shared_checked = checked;
-  return bad;
-}
-
-/// Vertices of polygon p at (within tol of) x.
-std::vector<int> vertices_at(const Mesh& mesh, int p, const Vec3& x, double tol) {
-  std::vector<int> out;
-  for (std::size_t v = 0; v < mesh.vertex_count(); ++v)
-    if (mesh.vertex_polygon[v] == p && distance(mesh.positions[v], x) <= tol) out.push_back(int(v));
-  return out;
+  return test::count_t_vertices(scene, mesh, scene.size() * 1e-9, shared_checked);
 }
 
 // ---------------------------------------------------------------------------

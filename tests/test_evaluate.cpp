@@ -16,7 +16,8 @@
 #include "pipeline/evaluate.h"
 #include "pipeline/pipeline.h"
 #include "scene/obj_loader.h"
-#include "test_util.h"
+#include "support/run.h"
+#include "support/scene_builder.h"
 
 namespace penumbra {
 namespace {

@@ -15,21 +15,17 @@
 #include "radiosity/form_factor.h"
 #include "radiosity/shaft.h"
 #include "scene/obj_loader.h"
-#include "test_util.h"
+#include "support/run.h"
+#include "support/scene_builder.h"
 #include "util/random.h"
 #include "visibility/visibility.h"
 
 namespace penumbra {
 namespace {
 
+using test::horizontal;
+using test::random_unit;
 using test::SceneBuilder;
-
-/// Horizontal quad [x0, x1] x [z0, z1] at height y, facing up or down.
-std::vector<Vec3> horizontal(double x0, double x1, double z0, double z1, double y, bool up) {
-  std::vector<Vec3> v{{x0, y, z0}, {x0, y, z1}, {x1, y, z1}, {x1, y, z0}};  // normal +y
-  if (!up) std::reverse(v.begin(), v.end());
-  return v;
-}
 
 /// A polygon at y = 0 facing up from (x, z) corners in either winding.
 std::vector<Vec3> floor_polygon(const std::vector<Vec2>& xz) {
@@ -444,11 +440,6 @@ std::vector<Expected> brute_force(const std::vector<Vec3>& light,
 /// Rectangle about c spanned by unit u, v with half sizes hu, hv.
 std::vector<Vec3> rectangle(const Vec3& c, const Vec3& u, const Vec3& v, double hu, double hv) {
   return {c - u * hu - v * hv, c + u * hu - v * hv, c + u * hu + v * hv, c - u * hu + v * hv};
-}
-
-Vec3 random_unit(Rng& rng) {
-  const double z = 2 * rng.uniform() - 1, phi = 2 * kPi * rng.uniform(), r = std::sqrt(1 - z * z);
-  return {r * std::cos(phi), r * std::sin(phi), z};
 }
 
 /// A tilted (up to 10 degrees), rotated rectangular light about (0.5, 2, 0.5)

@@ -17,11 +17,14 @@
 #include "radiosity/area_form_factor.h"
 #include "radiosity/form_factor.h"
 #include "scene/scene.h"
+#include "support/scene_builder.h"
 #include "util/random.h"
 #include "visibility/visibility.h"
 
 namespace penumbra {
 namespace {
+
+using test::random_unit;
 
 using Poly = std::vector<Vec3>;
 
@@ -101,12 +104,6 @@ void expect_mc_agrees(const Vec3& p, const Vec3& n, const Poly& poly, std::uint6
 }
 
 // ---- random configurations ----------------------------------------------------------
-
-Vec3 random_unit(Rng& rng) {
-  const double z = 2 * rng.uniform() - 1, phi = 2 * kPi * rng.uniform();
-  const double r = std::sqrt(1 - z * z);
-  return {r * std::cos(phi), r * std::sin(phi), z};
-}
 
 /// A convex polygon with 3..6 vertices on an ellipse, centred at c with unit
 /// normal m (counter-clockwise about m).

@@ -12,7 +12,7 @@
 #include "render/camera.h"
 #include "scene/camera.h"
 #include "scene/obj_loader.h"
-#include "test_util.h"
+#include "support/run.h"
 #include "util/error.h"
 
 namespace penumbra {

@@ -21,6 +21,7 @@
 #include "io/atomic_file.h"
 #include "io/image.h"
 #include "io/ply.h"
+#include "support/run.h"
 #include "util/error.h"
 
 namespace penumbra {
@@ -48,14 +49,8 @@ class IoTest : public ::testing::Test {
   fs::path dir_;
 };
 
-std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
-void spit(const std::string& path, const std::string& bytes) {
-  std::ofstream(path, std::ios::binary) << bytes;
-}
+using test::slurp;
+using test::spit;
 
 /// Two triangles on two polygons, coordinates exact in float.
 Mesh small_mesh() {

@@ -9,7 +9,9 @@
 
 #include "meshing/mesher.h"
 #include "scene/obj_loader.h"
-#include "test_util.h"
+#include "support/mesh_checks.h"
+#include "support/run.h"
+#include "support/scene_builder.h"
 
 namespace penumbra {
 namespace {
@@ -17,47 +19,16 @@ namespace {
 using test::SceneBuilder;
 
 /// Every triangle lies on its polygon, is counter-clockwise about its normal,
-/// and the triangles of a polygon cover exactly its area.
+/// and the triangles of a polygon cover exactly its area (positions within
+/// 1e-9 of the scene's size, areas within 1e-9 relative).
 void expect_valid_partition(const Scene& scene, const Mesh& mesh) {
-  const double tol = scene.size() * 1e-9;
-  std::vector<double> area(scene.polygons.size(), 0.0);
-  for (std::size_t t = 0; t < mesh.triangle_count(); ++t) {
-    const int p = mesh.triangle_polygon[t];
-    const auto& poly = scene.polygons[std::size_t(p)];
-    for (int v : mesh.triangles[t]) {
-      ASSERT_EQ(mesh.vertex_polygon[std::size_t(v)], p);
-      EXPECT_LT(std::abs(poly.plane.signed_distance(mesh.positions[std::size_t(v)])), tol);
-    }
-    const auto& f = mesh.triangles[t];
-    const Vec3 n = cross(mesh.positions[std::size_t(f[1])] - mesh.positions[std::size_t(f[0])],
-                         mesh.positions[std::size_t(f[2])] - mesh.positions[std::size_t(f[0])]);
-    EXPECT_GT(dot(n, poly.normal), 0) << "triangle " << t << " is flipped or degenerate";
-    // The centroid lies inside the polygon.
-    const Frame fr = Frame::from_polygon(poly.vertices);
-    std::vector<Vec2> loop;
-    for (const Vec3& v : poly.vertices) loop.push_back(fr.to_local(v));
-    EXPECT_TRUE(point_in_polygon(loop, fr.to_local(mesh.triangle_centroid(t))));
-    area[std::size_t(p)] += mesh.triangle_area(t);
-  }
-  for (std::size_t p = 0; p < area.size(); ++p)
-    EXPECT_NEAR(area[p], scene.polygons[p].area, scene.polygons[p].area * 1e-9) << "polygon " << p;
+  test::expect_valid_partition(scene, mesh, "uniform mesh", {scene.size() * 1e-9, 1e-9});
 }
 
 /// No T-vertex: no mesh vertex (of any polygon) lies strictly inside a
 /// boundary edge of another polygon's triangulation.
 std::size_t count_t_vertices(const Scene& scene, const Mesh& mesh) {
-  const double tol = scene.size() * 1e-9;
-  std::size_t bad = 0;
-  for (const auto& e : test::open_edges(mesh)) {
-    const Vec3& a = mesh.positions[std::size_t(e[0])];
-    const Vec3& b = mesh.positions[std::size_t(e[1])];
-    for (std::size_t v = 0; v < mesh.vertex_count(); ++v) {
-      const Vec3& p = mesh.positions[v];
-      if (distance(p, a) <= tol || distance(p, b) <= tol) continue;
-      if (segment_distance(a, b, p) <= tol) ++bad;
-    }
-  }
-  return bad;
+  return test::count_t_vertices(scene, mesh, scene.size() * 1e-9, nullptr, test::TVertexScope::every_vertex);
 }
 
 Scene t_junction_scene() {

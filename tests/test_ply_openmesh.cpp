@@ -5,7 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "io/ply.h"
-#include "test_util.h"
+#include "support/run.h"
 
 namespace penumbra {
 namespace {

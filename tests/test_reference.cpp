@@ -5,7 +5,7 @@
 #include "pipeline/pipeline.h"
 #include "render/path_tracer.h"
 #include "scene/obj_loader.h"
-#include "test_util.h"
+#include "support/run.h"
 
 namespace penumbra {
 namespace {

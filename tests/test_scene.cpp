@@ -17,6 +17,7 @@
 #include "scene/camera.h"
 #include "scene/obj_loader.h"
 #include "scene/scene.h"
+#include "support/run.h"
 #include "util/error.h"
 
 #ifndef PENUMBRA_SOURCE_DIR
@@ -30,31 +31,7 @@ namespace fs = std::filesystem;
 
 const std::string kScenes = std::string(PENUMBRA_SOURCE_DIR) + "/scenes";
 
-/// A fresh directory under the system temp dir, removed afterwards.
-class TempDir {
- public:
-  TempDir() {
-    static std::atomic<int> counter{0};
-    dir_ = fs::temp_directory_path() /
-           ("penumbra_test_scene_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
-  /// Writes `text` to dir/name and returns the path as the loader will name it.
-  std::string write(const std::string& name, const std::string& text) const {
-    const std::string p = path(name);
-    std::ofstream(p, std::ios::binary) << text;
-    return p;
-  }
-  std::string path(const std::string& name) const { return dir_.string() + "/" + name; }
-
- private:
-  fs::path dir_;
-};
+using test::TempDir;
 
 /// The InputError `f` throws, or nothing (and a test failure).
 template <class F>
@@ -345,7 +322,7 @@ TEST(ObjLoader, LinesAndObjectsKeepFaceNumbering) {
 
 TEST(ObjLoaderErrors, MissingObj) {
   TempDir d;
-  const std::string obj = d.path("absent.obj");
+  const std::string obj = d.file("absent.obj");
   EXPECT_INPUT_ERROR(load_obj(obj), obj, 0, "cannot read");
 }
 
@@ -529,17 +506,17 @@ TEST(CameraErrors, DegenerateView) {
 
 TEST(CameraErrors, MissingFile) {
   TempDir d;
-  const std::string p = d.path("absent.camera.json");
+  const std::string p = d.file("absent.camera.json");
   EXPECT_INPUT_ERROR(load_camera(p), p, 0, "cannot read camera file");
 }
 
 TEST(Camera, BesideScene) {
   TempDir d;
-  EXPECT_FALSE(camera_beside(d.path("room.obj")).has_value());
+  EXPECT_FALSE(camera_beside(d.file("room.obj")).has_value());
   const std::string cam =
       d.write("room.camera.json", R"({"eye":[0,0,5],"look_at":[0,0,0],"up":[0,1,0],"fov_y_deg":45})");
-  EXPECT_EQ(camera_beside(d.path("room.obj")), cam);
-  EXPECT_EQ(camera_beside(d.path("room.ply")), cam);  // re-render of a lit mesh
+  EXPECT_EQ(camera_beside(d.file("room.obj")), cam);
+  EXPECT_EQ(camera_beside(d.file("room.ply")), cam);  // re-render of a lit mesh
   EXPECT_EQ(load_camera(cam).fov_y_deg, 45);
 }
 

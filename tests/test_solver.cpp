@@ -7,7 +7,8 @@
 
 #include "pipeline/pipeline.h"
 #include "scene/obj_loader.h"
-#include "test_util.h"
+#include "support/run.h"
+#include "support/scene_builder.h"
 
 namespace penumbra {
 namespace {

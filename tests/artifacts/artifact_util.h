@@ -12,7 +12,7 @@
 // minus the union of those projections, by inclusion-exclusion over convex
 // intersections (Sutherland-Hodgman). Its form factor is Lambert's contour
 // formula (Baum, Rushmeier & Winget 1989), written out again below.
-// ArtifactTruth checks it against tests/direct_truth.h (brute-force
+// ArtifactTruth checks it against tests/support/direct_truth.h (brute-force
 // occlusion, Monte Carlo over the light).
 #pragma once
 
@@ -33,7 +33,7 @@
 #include "io/ply.h"
 #include "scene/obj_loader.h"
 #include "scene/scene.h"
-#include "test_util.h"
+#include "support/run.h"
 
 namespace penumbra::artifact {
 
@@ -41,9 +41,7 @@ inline std::string scene_path(const std::string& name) {
   return test::source_path("tests/artifacts/scenes/" + name + ".obj");
 }
 
-inline double seconds_since(std::chrono::steady_clock::time_point t) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
-}
+using test::seconds_since;
 
 /// Runs `penumbra mesh OBJ -o DIR/TAG.ply --quiet --threads 1 ARGS` and reads
 /// the lit mesh back. A failed run is a test failure and gives an empty mesh.

@@ -1,5 +1,5 @@
 // The exact direct light of artifact_util.h (ExactDirect), which every
-// artifact test measures against, checked here against tests/direct_truth.h:
+// artifact test measures against, checked here against tests/support/direct_truth.h:
 // brute-force double-precision occlusion by every scene polygon and a
 // stratified Monte Carlo integral over the light. Also the scenes load as
 // written (one polygon per OBJ face, in order).
@@ -9,7 +9,7 @@
 #include <sstream>
 
 #include "artifact_util.h"
-#include "direct_truth.h"
+#include "support/direct_truth.h"
 #include "util/random.h"
 
 namespace penumbra {

@@ -30,16 +30,11 @@
 namespace penumbra {
 namespace {
 
+using test::horizontal;
 using test::SceneBuilder;
+using test::seconds_since;
 
 constexpr float kRho = 0.5f, kKe = 10.0f;
-
-/// Horizontal quad [x0, x1] x [z0, z1] at height y, facing up or down.
-std::vector<Vec3> horizontal(double x0, double x1, double z0, double z1, double y, bool up) {
-  std::vector<Vec3> v{{x0, y, z0}, {x0, y, z1}, {x1, y, z1}, {x1, y, z0}};  // normal +y
-  if (!up) std::reverse(v.begin(), v.end());
-  return v;
-}
 
 /// Rotation about the y axis by `a` radians about the centre c.
 Vec3 rotate_y(const Vec3& p, const Vec3& c, double a) {
@@ -59,10 +54,6 @@ struct Base {
     if (light) b.polygon(horizontal(-0.5, 0.5, -0.5, 0.5, 3, false), lamp);
   }
 };
-
-double seconds_since(std::chrono::steady_clock::time_point t) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
-}
 
 struct CaseOptions {
   double max_edge_fraction = 1.0 / 8;  // of the scene's size
@@ -144,7 +135,7 @@ Outcome check_with(const std::string& name, const Scene& scene, MeshMethod metho
   const Mesh& m = out.direct.mesh;
   EXPECT_GT(m.triangle_count(), 0u) << what;
   EXPECT_EQ(m.radiosity.size(), m.vertex_count()) << what;
-  EXPECT_EQ(stability::count_non_finite(m), 0u) << what << ": non-finite radiosity or positions";
+  EXPECT_EQ(test::count_non_finite(m), 0u) << what << ": non-finite radiosity or positions";
   const auto part = stability::expect_valid_partition(scene, m, what);
   std::size_t shared = 0;
   EXPECT_EQ(stability::count_t_vertices(scene, m, &shared), 0u) << what;
@@ -182,7 +173,7 @@ Outcome check_with(const std::string& name, const Scene& scene, MeshMethod metho
   double balance = 0;
   if (out.full) {
     const SolveResult& s = out.full->solve;
-    EXPECT_EQ(stability::count_non_finite(out.full->mesh), 0u) << what << ": full solve";
+    EXPECT_EQ(test::count_non_finite(out.full->mesh), 0u) << what << ": full solve";
     EXPECT_NEAR(s.emitted.r, emitted, 1e-9 * emitted) << what;
     EXPECT_GE(s.absorbed.r, 0.0) << what;
     EXPECT_GE(s.escaped.r, 0.0) << what;
@@ -531,7 +522,9 @@ TEST(StabilityScale, TinyLightIsAPointLight) {
 // ---------------------------------------------------------------------------
 // Random scenes at three magnitudes.
 
-Vec3 random_unit(Rng& rng) {
+/// A unit vector by rejection from the cube (what the seeded scenes, and the
+/// regressions taken from them, were made with).
+Vec3 random_unit_by_rejection(Rng& rng) {
   for (;;) {
     const Vec3 v{2 * rng.uniform() - 1, 2 * rng.uniform() - 1, 2 * rng.uniform() - 1};
     const double l = length(v);
@@ -544,7 +537,7 @@ Vec3 random_unit(Rng& rng) {
 std::vector<Vec3> random_patch(Rng& rng, const Vec3& c, double lo, double hi, const Vec3& up, double tilt,
                                bool triangle) {
   Vec3 n;
-  do n = random_unit(rng);
+  do n = random_unit_by_rejection(rng);
   while (dot(n, up) < std::cos(tilt));
   const Frame f = Frame::from_normal(c, n);
   const double a1 = 2 * kPi * rng.uniform(), a2 = a1 + 0.6 + (kPi - 1.2) * rng.uniform();
@@ -568,7 +561,7 @@ Scene random_scene(int k) {
   for (int i = 0; i < count; ++i) {
     for (;;) {
       const Vec3 c{2.4 * rng.uniform() - 1.2, 0.3 + 1.9 * rng.uniform(), 2.4 * rng.uniform() - 1.2};
-      const Vec3 up = random_unit(rng);
+      const Vec3 up = random_unit_by_rejection(rng);
       std::vector<Vec3> q = random_patch(rng, c, 0.2, 0.9, up, kPi, rng.uniform() < 0.4);
       if (std::all_of(q.begin(), q.end(), [](const Vec3& v) { return v.y > 0.02 && v.y < 2.55; })) {
         s.b.polygon(q, s.white);

@@ -161,14 +161,6 @@ PolygonCdtInput strip(double width, double max_edge, std::vector<KindedSegment> 
   return in;
 }
 
-double area_of(const PolygonCdtOutput& out) {
-  double a = 0;
-  for (const auto& t : out.triangles)
-    a += 0.5 * length(cross(out.positions[std::size_t(t[1])] - out.positions[std::size_t(t[0])],
-                            out.positions[std::size_t(t[2])] - out.positions[std::size_t(t[0])]));
-  return a;
-}
-
 TEST(StabilityRegression, SliverPolygonRefinesToTheFloorOnly) {
   // Aspect 1e4: 1 x 1e-4 at max_edge 0.1. Ruppert's refinement makes the
   // long edges Gabriel by splitting them to ~1e-4 (1e4 points each, then the
@@ -176,7 +168,7 @@ TEST(StabilityRegression, SliverPolygonRefinesToTheFloorOnly) {
   const PolygonCdtOutput out = triangulate_constrained(strip(1e-4, 0.1));
   EXPECT_FALSE(out.refinement_truncated);
   EXPECT_LT(out.positions.size(), 3000u);  // was 10242
-  EXPECT_NEAR(area_of(out), 1e-4, 1e-12);
+  EXPECT_NEAR(test::triangulated_area(out), 1e-4, 1e-12);
   for (const auto& t : out.triangles)
     EXPECT_GT(dot(cross(out.positions[std::size_t(t[1])] - out.positions[std::size_t(t[0])],
                         out.positions[std::size_t(t[2])] - out.positions[std::size_t(t[0])]),
@@ -191,7 +183,7 @@ TEST(StabilityRegression, CloseParallelConstraintsRefineToTheFloorOnly) {
   const PolygonCdtOutput out = triangulate_constrained(in);
   EXPECT_FALSE(out.refinement_truncated);
   EXPECT_LT(out.positions.size(), 8000u);  // 4432 (640 points per line, graded out); was 16842
-  EXPECT_NEAR(area_of(out), 1.0, 1e-12);
+  EXPECT_NEAR(test::triangulated_area(out), 1.0, 1e-12);
   double covered = 0;
   for (const auto& e : out.constrained_edges) covered += distance(e.a, e.b);
   EXPECT_NEAR(covered, 2.0, 1e-12) << "both constraints stay edges";
