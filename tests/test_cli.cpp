@@ -39,6 +39,12 @@ struct BadInput {
   const char* fragment;
 };
 
+/// How gtest prints a case in the test list and in failures.
+void PrintTo(const BadInput& b, std::ostream* os) {
+  *os << b.name << " (" << b.file << (b.line > 0 ? ":" + std::to_string(b.line) : std::string()) << ": \""
+      << b.fragment << "\")";
+}
+
 std::vector<BadInput> bad_inputs() {
   const std::string obj = small_obj();
   auto replace = [](std::string s, const std::string& a, const std::string& b) {

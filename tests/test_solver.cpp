@@ -3,6 +3,8 @@
 // energy balance, bounce counting, and agreement of the solvers.
 #include <gtest/gtest.h>
 
+#include <ostream>
+
 #include <tbb/global_control.h>
 
 #include "pipeline/pipeline.h"
@@ -37,6 +39,14 @@ std::string solver_name(SolverMethod m) {
   }
   return "unknown";
 }
+
+}  // namespace
+
+/// How gtest prints a solver in the test list and in failures (found by
+/// argument-dependent lookup, so in the enum's namespace).
+void PrintTo(SolverMethod m, std::ostream* os) { *os << solver_name(m); }
+
+namespace {
 
 class Furnace : public ::testing::TestWithParam<std::tuple<float, SolverMethod>> {};
 

@@ -1,7 +1,9 @@
 // The Embree layer against an O(n) brute-force loop in double precision.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
+#include <string>
 
 #include <tbb/global_control.h>
 
@@ -87,7 +89,11 @@ TEST_P(VisibilityBruteForce, OccludedAndIntersectAgree) {
   EXPECT_GT(checked, 1500);
 }
 
-INSTANTIATE_TEST_SUITE_P(Magnitudes, VisibilityBruteForce, ::testing::Values(1e-3, 1.0, 1e3, 1e5));
+INSTANTIATE_TEST_SUITE_P(Magnitudes, VisibilityBruteForce, ::testing::Values(1e-3, 1.0, 1e3, 1e5),
+                         [](const auto& info) {
+                           const int e = int(std::lround(std::log10(info.param)));
+                           return "scale_1e" + (e < 0 ? "m" + std::to_string(-e) : std::to_string(e));
+                         });
 
 TEST(Visibility, EndsOnSurfacesDoNotCountAsBlockers) {
   // Two facing unit squares; segments between points on them are free.

@@ -28,6 +28,11 @@ struct Golden {
   std::string coarse;                   // a uniform mesh four times coarser
 };
 
+/// How gtest prints a scene in the test list and in failures.
+void PrintTo(const Golden& g, std::ostream* os) {
+  *os << g.name << " (" << g.scene << ", options \"" << g.options << "\")";
+}
+
 /// The scenes of tests/golden/scenes.txt with their tolerances here.
 std::vector<Golden> golden_scenes() {
   // Noise floor (seed 2 against the stored seed-1 reference, 8192 spp),
