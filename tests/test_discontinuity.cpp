@@ -30,6 +30,7 @@
 #include "radiosity/shaft.h"
 #include "support/direct_truth.h"
 #include "support/mesh_checks.h"
+#include "support/ratchet.h"
 #include "support/run.h"
 #include "support/scene_builder.h"
 #include "util/random.h"
@@ -776,29 +777,30 @@ double reconstruction_factor(int id, double max_edge = kMaxEdge) {
 // other scenes (see the printed figures): their penumbrae are wide (~1 m
 // against max_edge 0.35) and bounded by D1/D2 lines, across which the
 // radiosity is continuous, so a uniform mesh with as many vertices
-// interpolates nearly as well. Those tests print their figures and skip,
-// stating the factor; a factor that reaches 5 passes and says the skip
-// should become an assertion.
-void skip_below_five(int id, double factor) {
+// interpolates nearly as well. Those tests are ratchets: each asserts 0.9 of
+// the factor measured today and prints it beside the target of 5.
+constexpr double kTargetFactor = 5.0;
+
+void ratchet_factor(int id, double factor, double today) {
   ASSERT_TRUE(std::isfinite(factor) && factor > 0) << scene_name(id);
-  if (factor >= 5.0) {
-    std::cout << "[ figures  ] " << scene_name(id) << ": factor " << factor
-              << " reaches 5x: turn this skip into an assertion\n";
-    return;
-  }
-  GTEST_SKIP() << scene_name(id) << ": penumbra error of the discontinuity mesh is only " << factor
-               << "x lower than a uniform mesh with the same number of floor vertices (5x not reached; not asserted)";
+  test::ratchet_at_least(std::string(scene_name(id)) +
+                             ": penumbra error, uniform / discontinuity with as many floor vertices",
+                         factor, today, 0.9, kTargetFactor);
 }
 
-TEST(DiscontinuityReconstruction, RotatedSquarePenumbra) { skip_below_five(kRotated, reconstruction_factor(kRotated)); }
+TEST(DiscontinuityReconstruction, RotatedSquarePenumbra) {
+  ratchet_factor(kRotated, reconstruction_factor(kRotated), 1.53);
+}
 TEST(DiscontinuityReconstruction, BoxOnFloorPenumbra) {
   // Contact shadow (D0) and the steep penumbra beside it: measured 18.8x.
-  EXPECT_GE(reconstruction_factor(kBox), 5.0);
+  EXPECT_GE(reconstruction_factor(kBox), kTargetFactor);
 }
 TEST(DiscontinuityReconstruction, ParallelRectanglePenumbra) {
-  skip_below_five(kParallel, reconstruction_factor(kParallel));
+  ratchet_factor(kParallel, reconstruction_factor(kParallel), 4.27);
 }
-TEST(DiscontinuityReconstruction, StackedSquaresPenumbra) { skip_below_five(kStacked, reconstruction_factor(kStacked)); }
+TEST(DiscontinuityReconstruction, StackedSquaresPenumbra) {
+  ratchet_factor(kStacked, reconstruction_factor(kStacked), 1.79);
+}
 
 }  // namespace
 }  // namespace penumbra

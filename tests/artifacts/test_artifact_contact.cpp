@@ -14,6 +14,7 @@
 #include <tuple>
 
 #include "artifact_util.h"
+#include "support/ratchet.h"
 
 namespace penumbra {
 namespace {
@@ -197,19 +198,20 @@ TEST(ArtifactUnresolvedDiscontinuities, ExactValueBesideTheContactCorners) {
   // the other's. The mesh has one vertex copy per side there (the outside
   // copy evaluated a hair along the mean direction of its triangles), so
   // the triangles at the corner interpolate one value across the fan.
-  // Measured: discontinuity 37 % (0.379 against 0.0133 W/m^2 beside the
-  // shadowed face, near its corner at (0.4857, 0, -0.3409)), uniform 52 %.
+  // Measured: discontinuity 30 % (0.313 against 0.0133 W/m^2 beside the
+  // shadowed face, at t = 0.988 along line 1), uniform 52 %; earlier 37 %.
   const Case& c = contact_case();
   std::string wd, wu;
   const double d = side_error(c.disc_beside, 0, &wd), u = side_error(c.uniform_beside, 0, &wu);
   figure("E value beside the contact lines (whole lines), worst error / unoccluded light: discontinuity " +
          std::to_string(d) + " (" + wd + "), uniform " + std::to_string(u) + " (" + wu + ")");
-  constexpr double kThreshold = 0.02;
-  EXPECT_GT(u, kThreshold) << "the uniform mesh must show the artifact the test is for";
-  if (d > kThreshold)
-    GTEST_SKIP() << "product bug: light leaks along the contact line next to a footprint corner; worst error "
-                 << d << " of the unoccluded light (" << wd << "); threshold " << kThreshold;
-  EXPECT_LT(d, kThreshold);
+  constexpr double kTarget = 0.02, kToday = 0.30;
+  EXPECT_GT(u, kTarget) << "the uniform mesh must show the artifact the test is for";
+  // Light leaks along the contact line next to a footprint corner (product
+  // bug): a ratchet on today's level until the corner is resolved.
+  test::ratchet_at_most("light leaking beside the contact-footprint corners, worst error / unoccluded light (" + wd +
+                            ")",
+                        d, kToday, 1.1, kTarget);
 }
 
 }  // namespace

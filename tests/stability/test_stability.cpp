@@ -26,6 +26,7 @@
 #include <string>
 
 #include "stability_util.h"
+#include "support/ratchet.h"
 
 namespace penumbra {
 namespace {
@@ -244,9 +245,13 @@ TEST(StabilityContact, OccluderCoplanarWithTheReceiver) {
       "duplicate occluder get the full direct light (pair classification and direct light, src/radiosity/; "
       "see the report)";
   const Outcome r = check_case("occluder coplanar with the receiver", s.b.build(), o);
-  if (r.ran && !r.energy_matches)
-    GTEST_SKIP() << o.known_energy_gain << ": " << r.landing << " of the emitted power lands, the photons deliver "
-                 << r.photons;
+  // A ratchet until they do: the excess of the direct light landing on the
+  // receivers over what the emitted photons deliver, today 0.277 (0.4537
+  // against 0.3553 +- 0.0015 of the emitted power); the target is 0 within
+  // the Monte Carlo tolerance.
+  if (r.ran)
+    test::ratchet_at_most("coplanar overlap: direct light landing / photons - 1 (" + o.known_energy_gain + ")",
+                          r.landing / r.photons - 1, 0.277, 1.1, 0.0);
 }
 
 TEST(StabilityContact, LightTouchingAWall) {
