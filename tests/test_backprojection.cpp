@@ -3,9 +3,7 @@
 // and Monte Carlo over the light with a brute-force segment-polygon test.
 #include <gtest/gtest.h>
 
-#include <ctime>
 #include <cmath>
-#include <cstdio>
 #include <random>
 #include <vector>
 
@@ -442,36 +440,6 @@ TEST(Backprojection, ScaleAndTranslationInvariant) {
     EXPECT_NEAR(v.factor, ref.factor, 1e-9 * ref.factor) << "scale " << c.scale << " offset " << c.offset;
     EXPECT_EQ(v.visibility_class, ref.visibility_class);
   }
-}
-
-// --- timing (printed, never asserted) -----------------------------------------------------
-
-TEST(Backprojection, TimePerCall) {
-  // CPU time (std::clock), which a loaded machine inflates less than wall time.
-  const LitScene s = make_setup(square_light(0, 0, 1, 1), {rect(-0.3, 0.1, -0.3, 0.2, 0.3), rect(-0.1, 0.3, -0.1, 0.4, 0.6)});
-  auto cpu_us = [](std::clock_t t0) { return 1e6 * double(std::clock() - t0) / CLOCKS_PER_SEC; };
-  const int n = 60;
-  int classes[3] = {0, 0, 0};
-  double sink = 0;
-  const std::clock_t t0 = std::clock();
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j < n; ++j) {
-      const VisibleLight v = visible(s, {-1.5 + 3.0 * i / n, -1.5 + 3.0 * j / n, 0}, kUp);
-      ++classes[v.visibility_class];
-      sink += v.factor;
-    }
-  std::printf("[ timing   ] visible_light_factor, 2 occluders, %d floor points: %.1f us CPU per call "
-              "(class 0/1/2: %d/%d/%d)\n", n * n, cpu_us(t0) / (n * n), classes[0], classes[1], classes[2]);
-  // Single points, over and over: one projection over the light (convex cut,
-  // no arrangement) and two overlapping ones (Boolean union and difference).
-  const int reps = 2000;
-  for (const Vec3 p : {Vec3{0.5, 0.5, 0}, Vec3{0.05, 0.02, 0}}) {
-    const std::clock_t t1 = std::clock();
-    for (int i = 0; i < reps; ++i) sink += visible(s, p, kUp).factor;
-    std::printf("[ timing   ] visible_light_factor at %s: %.1f us CPU per call\n",
-                p.x == 0.5 ? "a point under one occluder" : "a point under two", cpu_us(t1) / reps);
-  }
-  EXPECT_GT(sink, 0);
 }
 
 }  // namespace

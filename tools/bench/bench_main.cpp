@@ -2,6 +2,9 @@
 //   build/penumbra_bench [--benchmark_filter=REGEX]
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <vector>
+
 #include <tbb/global_control.h>
 
 #include "meshing/discontinuity.h"
@@ -80,6 +83,59 @@ void BM_VisiblePartOfLight(benchmark::State& state) {
   state.counters["occluders"] = double(occluders.size());
 }
 BENCHMARK(BM_VisiblePartOfLight)->Unit(benchmark::kMicrosecond);
+
+/// A floor (polygon 0, z = 0, facing up), a unit square light at z = 1
+/// facing down (1) and two overlapping horizontal occluders at z = 0.3 and
+/// 0.6 (2, 3): the configuration of the backprojection unit tests.
+const Scene& two_occluders() {
+  static const Scene scene = [] {
+    Scene s;
+    s.materials.push_back({"white", {0.5f, 0.5f, 0.5f}, {}});
+    s.materials.push_back({"lamp", {0, 0, 0}, {1, 1, 1}});
+    const auto rect = [&](double x0, double x1, double y0, double y1, double z, int material, bool down) {
+      std::vector<Vec3> v{{x0, y0, z}, {x1, y0, z}, {x1, y1, z}, {x0, y1, z}};
+      if (down) std::reverse(v.begin(), v.end());
+      ScenePolygon p;
+      p.vertices = std::move(v);
+      p.material = material;
+      p.obj_face = int(s.polygons.size());
+      p.update_geometry();
+      s.polygons.push_back(std::move(p));
+    };
+    rect(-2, 2, -2, 2, 0, 0, false);
+    rect(-0.5, 0.5, -0.5, 0.5, 1, 1, true);
+    rect(-0.3, 0.1, -0.3, 0.2, 0.3, 0, false);
+    rect(-0.1, 0.3, -0.1, 0.4, 0.6, 0, false);
+    s.path = "<two occluders>";
+    s.obj_face_count = int(s.polygons.size());
+    s.finalize();
+    return s;
+  }();
+  return scene;
+}
+
+/// Visible part of the light of two_occluders(): state.range(0) = 0 over a
+/// 60 x 60 grid of floor points ([-1.5, 1.5]^2: lit, penumbra and umbra);
+/// 1 at one point under one occluder (one projection over the light: a
+/// convex cut, no arrangement); 2 at one point under both (two overlapping
+/// projections: Boolean union and difference).
+void BM_VisiblePartOfLightTwoOccluders(benchmark::State& state) {
+  const Scene& scene = two_occluders();
+  const std::vector<int> occluders{2, 3};
+  std::vector<Vec3> pts;
+  if (state.range(0) == 0) {
+    for (int i = 0; i < 60; ++i)
+      for (int j = 0; j < 60; ++j) pts.push_back({-1.5 + 3.0 * i / 60, -1.5 + 3.0 * j / 60, 0});
+  } else {
+    pts.push_back(state.range(0) == 1 ? Vec3{0.5, 0.5, 0} : Vec3{0.05, 0.02, 0});
+  }
+  std::size_t i = 0;
+  for (auto _ : state)
+    benchmark::DoNotOptimize(visible_light_factor(scene, pts[i++ % pts.size()], {0, 0, 1}, 1, occluders).factor);
+  state.SetItemsProcessed(state.iterations());
+  state.SetLabel(state.range(0) == 0 ? "60x60 floor grid" : state.range(0) == 1 ? "under one occluder" : "under two");
+}
+BENCHMARK(BM_VisiblePartOfLightTwoOccluders)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMicrosecond);
 
 /// A VE wedge (light vertex x occluder edge) traced onto a receiver: the
 /// wedge plane, its region, and the clipped trace.
