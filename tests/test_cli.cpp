@@ -2,8 +2,15 @@
 // format "penumbra: FILE:LINE: what is wrong", and no output left behind.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cctype>
 #include <filesystem>
+#include <map>
 #include <regex>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
 
 #include "io/image.h"
 #include "io/ply.h"
@@ -206,6 +213,134 @@ TEST(Cli, SvgDrawsOneReceiver) {
   r = test::run_penumbra("svg '" + obj + "' -o '" + dir.file("x.svg") + "' --polygon 99 --quiet", dir);
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.err.find("no polygon 99"), std::string::npos) << r.err;
+}
+
+}  // namespace
+}  // namespace penumbra
+
+// ---------------------------------------------------------------------------
+// The README's synopsis against --help.
+
+namespace penumbra {
+namespace {
+
+using Options = std::set<std::string>;
+
+/// The lines of `text` between the line starting with `header` and the next
+/// blank line.
+std::vector<std::string> section(const std::string& text, const std::string& header) {
+  std::vector<std::string> out;
+  std::istringstream in(text);
+  bool inside = false;
+  for (std::string line; std::getline(in, line);) {
+    if (inside && line.empty()) break;
+    if (inside) out.push_back(line);
+    inside = inside || line.rfind(header, 0) == 0;
+  }
+  return out;
+}
+
+/// The subcommands `penumbra --help` lists.
+std::vector<std::string> subcommands(const TempDir& dir) {
+  const RunResult r = test::run_penumbra("--help", dir);
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  std::vector<std::string> out;
+  const std::regex name(R"(^\s+([a-z][a-z0-9-]*)\s)");
+  std::smatch m;
+  for (const std::string& line : section(r.out, "Subcommands:"))
+    if (std::regex_search(line, m, name)) out.push_back(m[1]);
+  return out;
+}
+
+/// The long options of `penumbra NAME --help` (the first long name on each
+/// line of its Options section), but --help, each with its short alias
+/// ("-o" for "-o,--output") or "".
+std::map<std::string, std::string> help_options(const std::string& command, const TempDir& dir) {
+  const RunResult r = test::run_penumbra(command + " --help", dir);
+  EXPECT_EQ(r.exit_code, 0) << command << ": " << r.err;
+  std::map<std::string, std::string> out;
+  const std::regex option(R"(^\s+(-[a-zA-Z],)?(--[a-z][a-z0-9-]*))");
+  std::smatch m;
+  for (const std::string& line : section(r.out, "Options:"))
+    if (std::regex_search(line, m, option) && m[2] != "--help")
+      out[m[2]] = m[1].matched ? m[1].str().substr(0, 2) : "";
+  return out;
+}
+
+Options names(const std::map<std::string, std::string>& options) {
+  Options out;
+  for (const auto& [name, alias] : options) out.insert(name);
+  return out;
+}
+
+/// The README's synopsis: the first ``` block after "## Command line", as
+/// one entry per command (a line starting "penumbra NAME" and the indented
+/// lines after it).
+std::map<std::string, std::string> readme_synopsis() {
+  const std::string readme = test::slurp(test::source_path("README.md"));
+  const std::size_t heading = readme.find("\n## Command line");
+  EXPECT_NE(heading, std::string::npos) << "README.md has no \"## Command line\" section";
+  const std::size_t open = readme.find("```", heading == std::string::npos ? 0 : heading);
+  const std::size_t body = readme.find('\n', open) + 1, close = readme.find("\n```", body);
+  EXPECT_TRUE(open != std::string::npos && close != std::string::npos) << "no fenced synopsis after it";
+  std::map<std::string, std::string> entries;
+  std::istringstream in(readme.substr(body, close == std::string::npos ? 0 : close - body));
+  const std::regex start(R"(^penumbra\s+([a-z][a-z0-9-]*))");
+  std::smatch m;
+  std::string* entry = nullptr;
+  for (std::string line; std::getline(in, line);) {
+    if (std::regex_search(line, m, start))
+      entry = &entries[m[1]];
+    else if (line.empty() || !std::isspace(static_cast<unsigned char>(line[0])))
+      entry = nullptr;
+    if (entry) *entry += line + "\n";
+  }
+  return entries;
+}
+
+/// The long options an entry names, a short alias standing for its long
+/// option; "[mesh options]" stands for every option of `mesh`.
+Options readme_options(const std::string& entry, const std::map<std::string, std::string>& help,
+                       const Options& mesh_options) {
+  Options out;
+  const std::regex option(R"(--[a-z][a-z0-9-]*)");
+  for (auto it = std::sregex_iterator(entry.begin(), entry.end(), option); it != std::sregex_iterator(); ++it)
+    out.insert(it->str());
+  for (const auto& [name, alias] : help)
+    if (!alias.empty() && std::regex_search(entry, std::regex("(^|[\\s\\[])" + alias + "([\\s\\]]|$)")))
+      out.insert(name);
+  if (entry.find("[mesh options]") != std::string::npos) out.insert(mesh_options.begin(), mesh_options.end());
+  out.erase("--help");
+  return out;
+}
+
+/// Each option of `a` that `b` lacks, as a failure saying so.
+void expect_subset(const Options& a, const Options& b, const std::string& command, const char* missing_from) {
+  for (const std::string& o : a)
+    if (!b.count(o)) ADD_FAILURE() << "penumbra " << command << ": " << o << " " << missing_from;
+}
+
+TEST(CliReadme, SynopsisListsExactlyTheOptionsOfHelp) {
+  TempDir dir;
+  const std::vector<std::string> commands = subcommands(dir);
+  ASSERT_GE(commands.size(), 5u) << "penumbra --help lists no subcommands";
+  const Options mesh = names(help_options("mesh", dir));
+  ASSERT_GT(mesh.size(), 10u);
+  const auto synopsis = readme_synopsis();
+  for (const std::string& c : commands) {
+    const auto entry = synopsis.find(c);
+    if (entry == synopsis.end()) {
+      ADD_FAILURE() << "penumbra " << c << " has no entry in README.md's synopsis";
+      continue;
+    }
+    const auto help_with_aliases = help_options(c, dir);
+    const Options help = names(help_with_aliases), readme = readme_options(entry->second, help_with_aliases, mesh);
+    expect_subset(help, readme, c, "is in --help but not in README.md's synopsis");
+    expect_subset(readme, help, c, "is in README.md's synopsis but not in --help");
+  }
+  for (const auto& [c, text] : synopsis)
+    if (std::find(commands.begin(), commands.end(), c) == commands.end())
+      ADD_FAILURE() << "README.md's synopsis has penumbra " << c << ", which penumbra --help does not list";
 }
 
 }  // namespace
