@@ -1,4 +1,4 @@
-// Outputs are never half-written (DESIGN.md §8), checked on the real
+// Outputs are never half-written, checked on the real
 // executable: a run killed (SIGKILL) while it writes leaves the earlier output
 // byte-identical, and a full disk is exit status 1 with one line naming the
 // file, the earlier output untouched and no temporary file left.

@@ -158,7 +158,7 @@ TEST(Cli, MeshThenReRenderThePly) {
   EXPECT_EQ(img.width, 32);
   EXPECT_EQ(img.height, 24);
   EXPECT_TRUE(std::filesystem::exists(dir.file("view.png")));
-  // The report has the fixed keys of DESIGN.md §6.
+  // The report has its fixed keys.
   std::ifstream in(report);
   std::stringstream ss;
   ss << in.rdbuf();

@@ -1,4 +1,4 @@
-// Interoperability: the lit-mesh PLY (DESIGN.md §5) read by an independent
+// Interoperability: the lit-mesh PLY read by an independent
 // reader, OpenMesh, with its custom per-vertex and per-face properties.
 #include <OpenMesh/Core/IO/MeshIO.hh>
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
