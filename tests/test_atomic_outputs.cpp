@@ -1,4 +1,4 @@
-// Outputs are never half-written (src/io/atomic_file.h), checked on the real
+// Outputs are never half-written, checked on the real
 // executable: a run killed (SIGKILL) while it writes leaves the earlier output
 // byte-identical, and a full disk is exit status 1 with one line naming the
 // file, the earlier output untouched and no temporary file left.
@@ -27,7 +27,7 @@
 #include <optional>
 #include <thread>
 
-#include "test_util.h"
+#include "support/run.h"
 
 extern char** environ;
 
@@ -37,16 +37,8 @@ namespace {
 namespace fs = std::filesystem;
 using test::TempDir;
 
-std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-void spit(const std::string& path, const std::string& bytes) {
-  std::ofstream(path, std::ios::binary | std::ios::trunc) << bytes;
-}
+using test::slurp;
+using test::spit;
 
 std::vector<std::string> listing(const fs::path& dir) {
   std::vector<std::string> names;

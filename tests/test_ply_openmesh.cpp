@@ -1,11 +1,11 @@
-// Interoperability: the lit-mesh PLY (src/io/ply.h) read by an independent
+// Interoperability: the lit-mesh PLY read by an independent
 // reader, OpenMesh, with its custom per-vertex and per-face properties.
 #include <OpenMesh/Core/IO/MeshIO.hh>
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
 #include <gtest/gtest.h>
 
 #include "io/ply.h"
-#include "test_util.h"
+#include "support/run.h"
 
 namespace penumbra {
 namespace {
