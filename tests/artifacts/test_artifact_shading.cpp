@@ -78,87 +78,142 @@ struct Shading {
   std::size_t bad() const { return t_vertices + cracks + stray_splits; }
 };
 
-Shading measure(const Mesh& m, const Scene& scene) {
-  Shading f;
-  const std::vector<Segment> contacts = contact_lines(scene);
-  const std::size_t np = scene.polygons.size();
-  std::vector<std::vector<std::size_t>> verts(np);  // the vertices each polygon's triangles use
-  {
-    std::vector<char> used(m.vertex_count(), 0);
-    for (const auto& t : m.triangles)
-      for (int v : t) used[std::size_t(v)] = 1;
-    for (std::size_t v = 0; v < m.vertex_count(); ++v)
-      if (used[v]) verts[std::size_t(m.vertex_polygon[v])].push_back(v);
-  }
+/// The vertices each polygon's triangles use, by polygon.
+std::vector<std::vector<std::size_t>> used_vertices(const Mesh& m, std::size_t np) {
+  std::vector<std::vector<std::size_t>> verts(np);
+  std::vector<char> used(m.vertex_count(), 0);
+  for (const auto& t : m.triangles)
+    for (int v : t) used[std::size_t(v)] = 1;
+  for (std::size_t v = 0; v < m.vertex_count(); ++v)
+    if (used[v]) verts[std::size_t(m.vertex_polygon[v])].push_back(v);
+  return verts;
+}
+
+/// What the checks read: the mesh, the scene, its contact lines, each
+/// polygon's vertices and the tiles' peak radiosity.
+struct MeshView {
+  const Mesh& m;
+  const Scene& scene;
+  std::vector<Segment> contacts;
+  std::vector<std::vector<std::size_t>> verts;
   double peak = 0;
-  for (int t : kTiles)
-    for (std::size_t v : verts[std::size_t(t)]) peak = std::max(peak, double(m.radiosity[v].r));
-  auto at = [&](int p, const Vec3& x) {
+
+  MeshView(const Mesh& mesh, const Scene& s)
+      : m(mesh), scene(s), contacts(contact_lines(s)), verts(used_vertices(mesh, s.polygons.size())) {
+    for (int t : kTiles)
+      for (std::size_t v : verts[std::size_t(t)]) peak = std::max(peak, double(m.radiosity[v].r));
+  }
+  std::size_t polygon_count() const { return scene.polygons.size(); }
+  /// The vertices of polygon p at position x.
+  std::vector<std::size_t> at(int p, const Vec3& x) const {
     std::vector<std::size_t> out;
     for (std::size_t v : verts[std::size_t(p)])
       if (distance(m.positions[v], x) <= kTol) out.push_back(v);
     return out;
-  };
-  std::ostringstream where;
-  // 1. T-vertices on shared stretches of outline, both ways round.
+  }
+};
+
+bool is_tile(std::size_t p) { return std::find(kTiles.begin(), kTiles.end(), int(p)) != kTiles.end(); }
+
+/// Seam vertex v of polygon p against its copies `there` on polygon q: the
+/// largest jump so far, and where it is.
+void compare_seam_copies(const MeshView& mv, std::size_t p, std::size_t q, std::size_t v,
+                         const std::vector<std::size_t>& there, Shading& f) {
+  const Mesh& m = mv.m;
+  const Vec3& x = m.positions[v];
+  ++f.seam_positions;
+  for (std::size_t w : there) {
+    const double jump = std::abs(double(m.radiosity[v].r) - double(m.radiosity[w].r)) / mv.peak;
+    if (jump > f.worst_jump) {
+      std::ostringstream os;
+      os << " worst jump at " << x << " between polygons " << p << " and " << q << ": " << m.radiosity[v].r
+         << " vs " << m.radiosity[w].r << ";";
+      f.where = os.str();
+    }
+    f.worst_jump = std::max(f.worst_jump, jump);
+  }
+}
+
+/// Polygon p's vertices on the stretch it shares with polygon q: a T-vertex
+/// where q has none, else (between coplanar tiles, off the contact lines,
+/// once per pair) the seam's copies compared.
+void check_shared_stretch(const MeshView& mv, std::size_t p, std::size_t q, const Segment& shared, bool coplanar,
+                          Shading& f, std::ostringstream& where) {
+  for (std::size_t v : mv.verts[p]) {
+    const Vec3& x = mv.m.positions[v];
+    if (!on_segment(shared, x)) continue;
+    const auto there = mv.at(int(q), x);
+    if (there.empty()) {
+      if (++f.t_vertices <= 3) where << " T-vertex " << x << " of polygon " << p << " on polygon " << q << ";";
+      continue;
+    }
+    if (!coplanar || p > q || on_any(mv.contacts, x)) continue;
+    compare_seam_copies(mv, p, q, v, there, f);
+  }
+}
+
+/// 1. T-vertices on shared stretches of outline, both ways round; 3. seams
+/// between coplanar tiles: one value at each position.
+void check_outline_joins(const MeshView& mv, Shading& f, std::ostringstream& where) {
+  const std::size_t np = mv.polygon_count();
   for (std::size_t p = 0; p < np; ++p)
     for (std::size_t q = 0; q < np; ++q) {
       if (p == q) continue;
-      const bool coplanar = std::find(kTiles.begin(), kTiles.end(), int(p)) != kTiles.end() &&
-                            std::find(kTiles.begin(), kTiles.end(), int(q)) != kTiles.end();
-      for (const Segment& a : outline(scene.polygons[p]))
-        for (const Segment& b : outline(scene.polygons[q])) {
-          const auto shared = overlap(a, b);
-          if (!shared) continue;
-          for (std::size_t v : verts[p]) {
-            const Vec3& x = m.positions[v];
-            if (!on_segment(*shared, x)) continue;
-            const auto there = at(int(q), x);
-            if (there.empty()) {
-              if (++f.t_vertices <= 3) where << " T-vertex " << x << " of polygon " << p << " on polygon " << q << ";";
-              continue;
-            }
-            if (!coplanar || p > q || on_any(contacts, x)) continue;
-            // 3. Seams between coplanar tiles: one value at each position.
-            ++f.seam_positions;
-            for (std::size_t w : there) {
-              const double jump = std::abs(double(m.radiosity[v].r) - double(m.radiosity[w].r)) / peak;
-              if (jump > f.worst_jump) {
-                std::ostringstream os;
-                os << " worst jump at " << x << " between polygons " << p << " and " << q << ": "
-                   << m.radiosity[v].r << " vs " << m.radiosity[w].r << ";";
-                f.where = os.str();
-              }
-              f.worst_jump = std::max(f.worst_jump, jump);
-            }
-          }
-        }
+      const bool coplanar = is_tile(p) && is_tile(q);
+      for (const Segment& a : outline(mv.scene.polygons[p]))
+        for (const Segment& b : outline(mv.scene.polygons[q]))
+          if (const auto shared = overlap(a, b)) check_shared_stretch(mv, p, q, *shared, coplanar, f, where);
     }
-  // 2. Copies inside a polygon only on the contact lines; 4. no crack.
-  std::vector<std::map<std::pair<int, int>, int>> edge_use(np);
+}
+
+using EdgeUse = std::map<std::pair<int, int>, int>;
+
+/// How many triangles use each edge, by polygon.
+std::vector<EdgeUse> edge_uses(const Mesh& m, std::size_t np) {
+  std::vector<EdgeUse> edge_use(np);
   for (std::size_t t = 0; t < m.triangle_count(); ++t)
     for (int k = 0; k < 3; ++k) {
       const int a = m.triangles[t][std::size_t(k)], b = m.triangles[t][std::size_t((k + 1) % 3)];
       ++edge_use[std::size_t(m.triangle_polygon[t])][{std::min(a, b), std::max(a, b)}];
     }
-  for (std::size_t p = 0; p < np; ++p) {
-    const auto ring = outline(scene.polygons[p]);
-    std::set<std::size_t> seen;
-    for (std::size_t v : verts[p]) {
-      if (seen.count(v)) continue;
-      const auto copies = at(int(p), m.positions[v]);
-      for (std::size_t c : copies) seen.insert(c);
-      if (copies.size() > 1 && !on_any(contacts, m.positions[v]))
-        if (++f.stray_splits <= 3) where << " split " << m.positions[v] << " in polygon " << p << ";";
-    }
-    for (const auto& [e, n] : edge_use[p]) {
-      if (n != 1) continue;
-      const Segment s{m.positions[std::size_t(e.first)], m.positions[std::size_t(e.second)]};
-      bool along = false;
-      for (const Segment& r : ring) along |= on_segment(r, s[0]) && on_segment(r, s[1]);
-      for (const Segment& r : contacts) along |= on_segment(r, s[0]) && on_segment(r, s[1]);
-      if (!along && ++f.cracks <= 3) where << " crack " << s[0] << " - " << s[1] << " in polygon " << p << ";";
-    }
+  return edge_use;
+}
+
+/// 2. Positions of polygon p with copies off the contact lines.
+void count_stray_splits(const MeshView& mv, std::size_t p, Shading& f, std::ostringstream& where) {
+  std::set<std::size_t> seen;
+  for (std::size_t v : mv.verts[p]) {
+    if (seen.count(v)) continue;
+    const Vec3& x = mv.m.positions[v];
+    const auto copies = mv.at(int(p), x);
+    for (std::size_t c : copies) seen.insert(c);
+    if (copies.size() > 1 && !on_any(mv.contacts, x))
+      if (++f.stray_splits <= 3) where << " split " << x << " in polygon " << p << ";";
+  }
+}
+
+/// 4. Edges of polygon p used by one triangle only, off its outline and the contact lines.
+void count_cracks(const MeshView& mv, std::size_t p, const EdgeUse& edge_use, Shading& f, std::ostringstream& where) {
+  const auto ring = outline(mv.scene.polygons[p]);
+  for (const auto& [e, n] : edge_use) {
+    if (n != 1) continue;
+    const Segment s{mv.m.positions[std::size_t(e.first)], mv.m.positions[std::size_t(e.second)]};
+    bool along = false;
+    for (const Segment& r : ring) along |= on_segment(r, s[0]) && on_segment(r, s[1]);
+    for (const Segment& r : mv.contacts) along |= on_segment(r, s[0]) && on_segment(r, s[1]);
+    if (!along && ++f.cracks <= 3) where << " crack " << s[0] << " - " << s[1] << " in polygon " << p << ";";
+  }
+}
+
+Shading measure(const Mesh& m, const Scene& scene) {
+  Shading f;
+  const MeshView mv(m, scene);
+  std::ostringstream where;
+  check_outline_joins(mv, f, where);
+  const std::vector<EdgeUse> edge_use = edge_uses(m, mv.polygon_count());
+  for (std::size_t p = 0; p < mv.polygon_count(); ++p) {
+    count_stray_splits(mv, p, f, where);
+    count_cracks(mv, p, edge_use[p], f, where);
   }
   f.where += where.str();
   return f;
