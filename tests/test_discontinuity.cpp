@@ -222,6 +222,87 @@ std::size_t count_t_vertices(const Scene& scene, const Mesh& mesh, std::size_t* 
 // ---------------------------------------------------------------------------
 // 1. Vertex radiosity = exact direct light, against brute-force Monte Carlo.
 
+/// Where vertex v's direct light is evaluated: its position, moved off the
+/// surface by `hair` to its side for a D0 copy.
+Vec3 eval_point(const Mesh& m, std::size_t v, double hair) { return m.positions[v] + m.side_of(v) * hair; }
+
+/// Vertices to check, in a seeded random order: 8 D0 copies, 4 off the
+/// floor, and floor vertices by light class (4 umbra, 14 penumbra, 6 lit).
+std::vector<std::size_t> pick_direct_vertices(const Case& c, int id, double hair) {
+  const Mesh& m = c.lit.mesh;
+  std::vector<std::size_t> order(m.vertex_count());
+  for (std::size_t v = 0; v < order.size(); ++v) order[v] = v;
+  Rng rng(hash_ids(std::uint64_t(id), 0x5e1ec7));
+  for (std::size_t i = order.size(); i > 1; --i) std::swap(order[i - 1], order[std::size_t(rng.next_u32() % i)]);
+  std::vector<std::size_t> picked;
+  int quota[3] = {4, 14, 6}, d0 = 8, other = 4;
+  for (std::size_t v : order) {
+    const int p = m.vertex_polygon[v];
+    if (p == kLight) continue;
+    const bool copy = length2(m.side_of(v)) > 0;
+    if (copy && d0 > 0) {
+      --d0;
+      picked.push_back(v);
+      continue;
+    }
+    if (p != kFloor) {
+      if (other > 0) --other, picked.push_back(v);
+      continue;
+    }
+    const int cls = visible_light_factor(c.scene, eval_point(m, v, hair), kUp, kLight, c.occ).visibility_class;
+    if (quota[cls] > 0) --quota[cls], picked.push_back(v);
+  }
+  return picked;
+}
+
+/// How a scene's checked vertices came out against the Monte Carlo truth.
+struct DirectTally {
+  int n_pen = 0, n_d0 = 0, n_floor_rel = 0;
+  double worst_rel = 0, worst_z = 0, worst_abs = 0, mc_self = 0;
+};
+
+/// Checks vertex v's radiosity (and the integrator's open factor there)
+/// against per_side^2 jittered samples over the light, into `t`.
+void expect_vertex_matches_mc(const Case& c, int id, std::size_t v, double hair, const test::BruteOcclusion& brute,
+                              int per_side, DirectTally& t) {
+  const Mesh& m = c.lit.mesh;
+  const ScenePolygon& L = c.scene.polygons[kLight];
+  const int p = m.vertex_polygon[v];
+  const ScenePolygon& R = c.scene.polygons[std::size_t(p)];
+  const Vec3 x = eval_point(m, v, hair);
+  const test::McFactor mc = test::mc_light_factor(L, brute, x, R.normal, per_side, hash_ids(v, std::uint64_t(id)));
+  // The integrator itself: without visibility it must give the exact factor.
+  const double exact_open = point_front_form_factor(x, R.normal, L.vertices, L.normal);
+  if (exact_open > 0) t.mc_self = std::max(t.mc_self, std::abs(mc.unoccluded - exact_open) / exact_open);
+  // (1e-5 relative; 1e-8 absolute, ~3e-7 of the floor's brightest factor,
+  // where the receiver's plane cuts the light and the kernel has a kink.)
+  EXPECT_NEAR(mc.unoccluded, exact_open, std::max(1e-5 * exact_open, 1e-8));
+  const double rho = double(c.scene.material_of(p).reflectance.r);
+  const double truth = rho * double(kKe) * kPi * mc.factor;
+  const double sigma = rho * double(kKe) * kPi * mc.sigma;
+  const double got = double(m.radiosity[v].r);
+  const double tol = std::max({1e-3 * truth, 4 * sigma, 1e-6});
+  if (1e-3 * truth < tol) ++t.n_floor_rel;
+  const bool partial = mc.blocked > 0 && mc.factor > 0;
+  t.n_pen += partial && p == kFloor;
+  t.n_d0 += length2(m.side_of(v)) > 0;
+  EXPECT_NEAR(got, truth, tol) << scene_name(id) << ": vertex " << v << " at " << m.positions[v] << " side "
+                               << m.side_of(v) << " polygon " << p << ", MC sigma " << sigma << ", blocked "
+                               << mc.blocked << "/" << mc.samples;
+  t.worst_abs = std::max(t.worst_abs, std::abs(got - truth));
+  if (truth > 0) t.worst_rel = std::max(t.worst_rel, std::abs(got - truth) / truth);
+  if (sigma > 0) t.worst_z = std::max(t.worst_z, std::abs(got - truth) / sigma);
+}
+
+/// One scene's figures line.
+void print_direct_figures(int id, std::size_t checked, const DirectTally& t) {
+  std::cout << "[ figures  ] " << scene_name(id) << ": " << checked << " vertices (" << t.n_pen
+            << " floor penumbra, " << t.n_d0 << " D0 copies), max |B - B_mc| = " << t.worst_abs
+            << " W/m^2, max rel " << t.worst_rel << ", max |B - B_mc|/sigma_mc = " << t.worst_z
+            << ", vertices where the 4-sigma floor exceeded 1e-3 rel: " << t.n_floor_rel
+            << ", MC open-factor self-check max rel err " << t.mc_self << "\n";
+}
+
 TEST(DiscontinuityDirect, VertexRadiosityIsTheIndependentDirectLight) {
   // 1024 x 1024 jittered strata over the light (1,048,576 samples) per
   // vertex; visibility by BruteOcclusion against every polygon but the light.
@@ -236,72 +317,17 @@ TEST(DiscontinuityDirect, VertexRadiosityIsTheIndependentDirectLight) {
     const Mesh& m = c.lit.mesh;
     ASSERT_EQ(m.radiosity.size(), m.vertex_count());
     const double hair = SceneTolerances::of(c.scene).side_offset;
-    const ScenePolygon& L = c.scene.polygons[kLight];
     const std::vector<int> skip{kLight};
     const test::BruteOcclusion brute(c.scene, skip);
-    auto eval_point = [&](std::size_t v) { return m.positions[v] + m.side_of(v) * hair; };
-
     // Pick vertices: penumbra, lit and umbra floor vertices, D0 copies, others.
-    std::vector<std::size_t> order(m.vertex_count());
-    for (std::size_t v = 0; v < order.size(); ++v) order[v] = v;
-    Rng rng(hash_ids(std::uint64_t(id), 0x5e1ec7));
-    for (std::size_t i = order.size(); i > 1; --i) std::swap(order[i - 1], order[std::size_t(rng.next_u32() % i)]);
-    std::vector<std::size_t> picked;
-    int quota[3] = {4, 14, 6}, d0 = 8, other = 4;
-    for (std::size_t v : order) {
-      const int p = m.vertex_polygon[v];
-      if (p == kLight) continue;
-      const bool copy = length2(m.side_of(v)) > 0;
-      if (copy && d0 > 0) {
-        --d0;
-        picked.push_back(v);
-        continue;
-      }
-      if (p != kFloor) {
-        if (other > 0) --other, picked.push_back(v);
-        continue;
-      }
-      const int cls = visible_light_factor(c.scene, eval_point(v), kUp, kLight, c.occ).visibility_class;
-      if (quota[cls] > 0) --quota[cls], picked.push_back(v);
-    }
-    int n_pen = 0, n_d0 = 0, n_floor_rel = 0;
-    double worst_rel = 0, worst_z = 0, worst_abs = 0, mc_self = 0;
-    for (std::size_t v : picked) {
-      const int p = m.vertex_polygon[v];
-      const ScenePolygon& R = c.scene.polygons[std::size_t(p)];
-      const Vec3 x = eval_point(v);
-      const test::McFactor mc = test::mc_light_factor(L, brute, x, R.normal, kPerSide, hash_ids(v, std::uint64_t(id)));
-      // The integrator itself: without visibility it must give the exact factor.
-      const double exact_open = point_front_form_factor(x, R.normal, L.vertices, L.normal);
-      if (exact_open > 0) mc_self = std::max(mc_self, std::abs(mc.unoccluded - exact_open) / exact_open);
-      // (1e-5 relative; 1e-8 absolute, ~3e-7 of the floor's brightest factor,
-      // where the receiver's plane cuts the light and the kernel has a kink.)
-      EXPECT_NEAR(mc.unoccluded, exact_open, std::max(1e-5 * exact_open, 1e-8));
-      const double rho = double(c.scene.material_of(p).reflectance.r);
-      const double truth = rho * double(kKe) * kPi * mc.factor;
-      const double sigma = rho * double(kKe) * kPi * mc.sigma;
-      const double got = double(m.radiosity[v].r);
-      const double tol = std::max({1e-3 * truth, 4 * sigma, 1e-6});
-      if (1e-3 * truth < tol) ++n_floor_rel;
-      const bool partial = mc.blocked > 0 && mc.factor > 0;
-      n_pen += partial && p == kFloor;
-      n_d0 += length2(m.side_of(v)) > 0;
-      EXPECT_NEAR(got, truth, tol) << scene_name(id) << ": vertex " << v << " at " << m.positions[v]
-                                   << " side " << m.side_of(v) << " polygon " << p << ", MC sigma " << sigma
-                                   << ", blocked " << mc.blocked << "/" << mc.samples;
-      worst_abs = std::max(worst_abs, std::abs(got - truth));
-      if (truth > 0) worst_rel = std::max(worst_rel, std::abs(got - truth) / truth);
-      if (sigma > 0) worst_z = std::max(worst_z, std::abs(got - truth) / sigma);
-    }
-    EXPECT_GE(n_pen, 10) << scene_name(id) << ": too few penumbra vertices checked";
+    const std::vector<std::size_t> picked = pick_direct_vertices(c, id, hair);
+    DirectTally t;
+    for (std::size_t v : picked) expect_vertex_matches_mc(c, id, v, hair, brute, kPerSide, t);
+    EXPECT_GE(t.n_pen, 10) << scene_name(id) << ": too few penumbra vertices checked";
     if (id == kBox) {
-      EXPECT_GE(n_d0, 4) << "D0 copies checked";
+      EXPECT_GE(t.n_d0, 4) << "D0 copies checked";
     }
-    std::cout << "[ figures  ] " << scene_name(id) << ": " << picked.size() << " vertices (" << n_pen
-              << " floor penumbra, " << n_d0 << " D0 copies), max |B - B_mc| = " << worst_abs
-              << " W/m^2, max rel " << worst_rel << ", max |B - B_mc|/sigma_mc = " << worst_z
-              << ", vertices where the 4-sigma floor exceeded 1e-3 rel: " << n_floor_rel
-              << ", MC open-factor self-check max rel err " << mc_self << "\n";
+    print_direct_figures(id, picked.size(), t);
   }
   std::cout << "[ figures  ] Monte Carlo truth took " << seconds_since(t0) << " s\n";
 }
