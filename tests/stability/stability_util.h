@@ -96,24 +96,32 @@ struct DirectFigures {
   double worst_rel = 0, worst_z = 0;
 };
 
-/// Vertex radiosity of a direct-only run (bounces 0) against the brute-force
-/// truth B = E + rho H at up to `count` vertices: half chosen among those the
-/// mesh puts in a penumbra (0 < B - E < rho H_unoccluded by more than 1 %),
-/// the rest at random (seeded). Tolerance: 2e-3 relative, or 5 Monte Carlo
-/// standard errors, or 1e-6 of the brightest radiosity a receiver can have
-/// (rho E: a factor of 1), whichever is largest.
-inline DirectFigures expect_direct_matches_truth(const Scene& scene, const Mesh& mesh, const std::string& what,
-                                                 int count, int per_side, std::uint64_t seed) {
-  DirectFigures fig;
-  const test::LightTruth truth(scene);
-  const double hair = SceneTolerances::of(scene).side_offset;  // the pipeline's D0 side offset
-  const double band = 1e-6 * scene.size();
+/// The brightest radiosity a receiver can have: rho E (a factor of 1), over
+/// receivers and lights.
+inline double brightest_receiver(const Scene& scene) {
   double peak = 0;  // rho E over receivers and lights
   for (int l : scene.lights) peak = std::max(peak, double(scene.material_of(l).emission.r) * kPi);
   double rho_max = 0;
   for (const auto& m : scene.materials) rho_max = std::max(rho_max, double(m.reflectance.r));
-  peak *= rho_max;
-  // Candidates: receivers with reflectance, shuffled.
+  return peak * rho_max;
+}
+
+/// Irradiance at x on polygon p from every other light, unoccluded.
+inline double unoccluded_irradiance(const Scene& scene, int p, const Vec3& x) {
+  double open = 0;
+  for (int l : scene.lights)
+    if (l != p)
+      open += double(scene.material_of(l).emission.r) * kPi *
+              point_front_form_factor(x, scene.polygons[std::size_t(p)].normal, scene.polygons[std::size_t(l)].vertices,
+                                      scene.polygons[std::size_t(l)].normal);
+  return open;
+}
+
+/// Up to `count` receiver vertices (with reflectance), in a seeded random
+/// order: half among those the mesh puts in a penumbra (0 < B - E <
+/// rho H_unoccluded by more than 1 %), the rest among the others.
+inline std::vector<std::size_t> pick_truth_vertices(const Scene& scene, const Mesh& mesh, int count, std::uint64_t seed,
+                                                    double hair) {
   std::vector<std::size_t> order;
   for (std::size_t v = 0; v < mesh.vertex_count(); ++v)
     if (scene.material_of(mesh.vertex_polygon[v]).reflectance.r > 0) order.push_back(v);
@@ -126,12 +134,7 @@ inline DirectFigures expect_direct_matches_truth(const Scene& scene, const Mesh&
     const int p = mesh.vertex_polygon[v];
     const Material& m = scene.material_of(p);
     const Vec3 x = mesh.positions[v] + mesh.side_of(v) * hair;
-    double open = 0;
-    for (int l : scene.lights)
-      if (l != p)
-        open += double(scene.material_of(l).emission.r) * kPi *
-                point_front_form_factor(x, scene.polygons[std::size_t(p)].normal, scene.polygons[std::size_t(l)].vertices,
-                                        scene.polygons[std::size_t(l)].normal);
+    const double open = unoccluded_irradiance(scene, p, x);
     const double got_h = (double(mesh.radiosity[v].r) - double(m.emission.r) * kPi) / double(m.reflectance.r);
     const bool pen = got_h > 0.01 * open && got_h < 0.99 * open;
     if (pen && pen_quota > 0) {
@@ -142,30 +145,54 @@ inline DirectFigures expect_direct_matches_truth(const Scene& scene, const Mesh&
       picked.push_back(v);
     }
   }
-  for (std::size_t v : picked) {
+  return picked;
+}
+
+/// Vertex v's radiosity against the brute-force truth, into `fig` (a failure
+/// is reported with everything needed to look at it).
+inline void expect_vertex_matches_truth(const Scene& scene, const Mesh& mesh, const test::LightTruth& truth,
+                                        std::size_t v, double hair, double peak, int per_side, std::uint64_t seed,
+                                        const std::string& what, DirectFigures& fig) {
+  const int p = mesh.vertex_polygon[v];
+  const Material& m = scene.material_of(p);
+  const Vec3 x = mesh.positions[v] + mesh.side_of(v) * hair;
+  const test::LightTruth::Value t = truth.at(x, p, per_side, hash_ids(seed, v));
+  const double rho = double(m.reflectance.r);
+  const double want = double(m.emission.r) * kPi + rho * t.irradiance;
+  const double sigma = rho * t.sigma;
+  const double got = double(mesh.radiosity[v].r);
+  const double tol = std::max({2e-3 * want, 5 * sigma, 1e-6 * peak});
+  ++fig.checked;
+  fig.penumbra += t.blocked > 0 && t.blocked < t.samples && t.irradiance > 0;
+  if (want > 0) fig.worst_rel = std::max(fig.worst_rel, std::abs(got - want) / want);
+  if (sigma > 0) fig.worst_z = std::max(fig.worst_z, std::abs(got - want) / sigma);
+  if (!(std::abs(got - want) <= tol)) {
+    ++fig.failures;
+    ADD_FAILURE() << what << ": vertex " << v << " at " << mesh.positions[v] << " side " << mesh.side_of(v)
+                  << " polygon " << p << ": B = " << got << ", brute force " << want << " +- " << tol
+                  << " (MC sigma " << sigma << ", blocked " << t.blocked << "/" << t.samples << ")";
+  }
+}
+
+/// Vertex radiosity of a direct-only run (bounces 0) against the brute-force
+/// truth B = E + rho H at up to `count` vertices: half chosen among those the
+/// mesh puts in a penumbra (0 < B - E < rho H_unoccluded by more than 1 %),
+/// the rest at random (seeded). Tolerance: 2e-3 relative, or 5 Monte Carlo
+/// standard errors, or 1e-6 of the brightest radiosity a receiver can have
+/// (rho E: a factor of 1), whichever is largest.
+inline DirectFigures expect_direct_matches_truth(const Scene& scene, const Mesh& mesh, const std::string& what,
+                                                 int count, int per_side, std::uint64_t seed) {
+  DirectFigures fig;
+  const test::LightTruth truth(scene);
+  const double hair = SceneTolerances::of(scene).side_offset;  // the pipeline's D0 side offset
+  const double band = 1e-6 * scene.size();
+  const double peak = brightest_receiver(scene);
+  for (std::size_t v : pick_truth_vertices(scene, mesh, count, seed, hair)) {
     if (ambiguous_vertex(scene, mesh, v, band)) {
       ++fig.skipped_ambiguous;
       continue;
     }
-    const int p = mesh.vertex_polygon[v];
-    const Material& m = scene.material_of(p);
-    const Vec3 x = mesh.positions[v] + mesh.side_of(v) * hair;
-    const test::LightTruth::Value t = truth.at(x, p, per_side, hash_ids(seed, v));
-    const double rho = double(m.reflectance.r);
-    const double want = double(m.emission.r) * kPi + rho * t.irradiance;
-    const double sigma = rho * t.sigma;
-    const double got = double(mesh.radiosity[v].r);
-    const double tol = std::max({2e-3 * want, 5 * sigma, 1e-6 * peak});
-    ++fig.checked;
-    fig.penumbra += t.blocked > 0 && t.blocked < t.samples && t.irradiance > 0;
-    if (want > 0) fig.worst_rel = std::max(fig.worst_rel, std::abs(got - want) / want);
-    if (sigma > 0) fig.worst_z = std::max(fig.worst_z, std::abs(got - want) / sigma);
-    if (!(std::abs(got - want) <= tol)) {
-      ++fig.failures;
-      ADD_FAILURE() << what << ": vertex " << v << " at " << mesh.positions[v] << " side " << mesh.side_of(v)
-                    << " polygon " << p << ": B = " << got << ", brute force " << want << " +- " << tol
-                    << " (MC sigma " << sigma << ", blocked " << t.blocked << "/" << t.samples << ")";
-    }
+    expect_vertex_matches_truth(scene, mesh, truth, v, hair, peak, per_side, seed, what, fig);
   }
   return fig;
 }
