@@ -125,23 +125,45 @@ bool run_case(const std::string& what, const Scene& scene, MeshMethod method, co
   return true;
 }
 
-/// Runs the case through one mesher and checks every invariant.
-Outcome check_with(const std::string& name, const Scene& scene, MeshMethod method, const CaseOptions& o) {
-  Outcome out;
-  const std::string what = name + (method == MeshMethod::uniform ? " [uniform]" : " [discontinuity]");
-  const auto t0 = std::chrono::steady_clock::now();
-  if (!run_case(what, scene, method, o, out)) return out;
-  const double t_runs = seconds_since(t0);
-  out.ran = true;
-  const Mesh& m = out.direct.mesh;
+/// The mesh is sound: triangles, finite values, a valid partition, no
+/// T-vertex. Returns the thinnest triangle and the T-vertex candidates.
+struct MeshFigures {
+  double thinnest = 0;
+  std::size_t shared = 0;
+};
+MeshFigures expect_sound_mesh(const std::string& what, const Scene& scene, const Mesh& m) {
   EXPECT_GT(m.triangle_count(), 0u) << what;
   EXPECT_EQ(m.radiosity.size(), m.vertex_count()) << what;
   EXPECT_EQ(test::count_non_finite(m), 0u) << what << ": non-finite radiosity or positions";
-  const auto part = stability::expect_valid_partition(scene, m, what);
-  std::size_t shared = 0;
-  EXPECT_EQ(stability::count_t_vertices(scene, m, &shared), 0u) << what;
+  MeshFigures f;
+  f.thinnest = stability::expect_valid_partition(scene, m, what).thinnest;
+  EXPECT_EQ(stability::count_t_vertices(scene, m, &f.shared), 0u) << what;
+  return f;
+}
 
-  // No energy gain in the direct light, and it lands where the photons do.
+/// The direct light landing on the receivers against the emitted power and
+/// the photons' first hits.
+struct Landing {
+  double emitted = 0, incident = 0;
+  stability::McFraction mc;
+};
+
+/// The polygon whose share of the emitted power differs most between the
+/// mesh (per_polygon, absolute) and the photons (mc, fractions).
+std::size_t worst_share(const std::vector<double>& per_polygon, double emitted, const stability::McFraction& mc) {
+  std::size_t worst = 0;
+  for (std::size_t p = 0; p < per_polygon.size(); ++p)
+    if (std::abs(per_polygon[p] / emitted - mc.per_polygon[p]) >
+        std::abs(per_polygon[worst] / emitted - mc.per_polygon[worst]))
+      worst = p;
+  return worst;
+}
+
+/// No energy gain in the direct light, and it lands where the photons do
+/// (out.energy_matches, out.landing, out.photons).
+Landing check_direct_energy(const std::string& what, const Scene& scene, MeshMethod method, const CaseOptions& o,
+                            Outcome& out) {
+  const Mesh& m = out.direct.mesh;
   const double emitted = stability::emitted_power(scene);
   std::vector<double> per_polygon;
   const double incident = stability::direct_incident_power(scene, m, &per_polygon);
@@ -154,11 +176,7 @@ Outcome check_with(const std::string& name, const Scene& scene, MeshMethod metho
   out.energy_matches = std::abs(incident / emitted - mc.fraction) <= o.direct_energy_tol * mc.fraction + 4 * mc.sigma;
   out.landing = incident / emitted;
   out.photons = mc.fraction;
-  std::size_t worst = 0;  // the polygon whose share differs most
-  for (std::size_t p = 0; p < per_polygon.size(); ++p)
-    if (std::abs(per_polygon[p] / emitted - mc.per_polygon[p]) >
-        std::abs(per_polygon[worst] / emitted - mc.per_polygon[worst]))
-      worst = p;
+  const std::size_t worst = worst_share(per_polygon, emitted, mc);
   if (method == MeshMethod::discontinuity && o.known_energy_gain.empty()) {
     EXPECT_TRUE(out.energy_matches) << what << ": direct light landing on the receivers, " << incident / emitted
                                     << " of the emitted power, against " << mc.fraction << " +- " << mc.sigma
@@ -166,33 +184,55 @@ Outcome check_with(const std::string& name, const Scene& scene, MeshMethod metho
                                     << worst << ": " << per_polygon[worst] / emitted << " against "
                                     << mc.per_polygon[worst];
   }
+  return {emitted, incident, mc};
+}
 
-  const stability::DirectFigures df = stability::expect_direct_matches_truth(
-      scene, m, what, o.truth_vertices, o.per_side, hash_ids(0x57ab, m.vertex_count()));
-  EXPECT_GT(df.checked, 0) << what << ": no vertex compared with the brute force";
+/// The full solve: finite, emitting what the scene emits, gaining no
+/// energy. Returns (absorbed + escaped) / emitted.
+double check_full_solve(const std::string& what, const LitScene& full, double emitted, const CaseOptions& o) {
+  const SolveResult& s = full.solve;
+  EXPECT_EQ(test::count_non_finite(full.mesh), 0u) << what << ": full solve";
+  EXPECT_NEAR(s.emitted.r, emitted, 1e-9 * emitted) << what;
+  EXPECT_GE(s.absorbed.r, 0.0) << what;
+  EXPECT_GE(s.escaped.r, 0.0) << what;
+  EXPECT_LE(s.absorbed.r + s.escaped.r, s.emitted.r * (1 + o.solve_energy_tol))
+      << what << ": the solve gains energy (absorbed " << s.absorbed.r << ", escaped " << s.escaped.r
+      << ", emitted " << s.emitted.r << ")";
+  return (s.absorbed.r + s.escaped.r) / s.emitted.r;
+}
 
-  double balance = 0;
-  if (out.full) {
-    const SolveResult& s = out.full->solve;
-    EXPECT_EQ(test::count_non_finite(out.full->mesh), 0u) << what << ": full solve";
-    EXPECT_NEAR(s.emitted.r, emitted, 1e-9 * emitted) << what;
-    EXPECT_GE(s.absorbed.r, 0.0) << what;
-    EXPECT_GE(s.escaped.r, 0.0) << what;
-    balance = (s.absorbed.r + s.escaped.r) / s.emitted.r;
-    EXPECT_LE(s.absorbed.r + s.escaped.r, s.emitted.r * (1 + o.solve_energy_tol))
-        << what << ": the solve gains energy (absorbed " << s.absorbed.r << ", escaped " << s.escaped.r
-        << ", emitted " << s.emitted.r << ")";
-  }
+/// One case's figures line.
+void print_case_figures(const std::string& what, const Outcome& out, const MeshFigures& mf, const Landing& l,
+                        double balance, const stability::DirectFigures& df, double t_runs, double t_all) {
+  const Mesh& m = out.direct.mesh;
   std::cout << "[ figures  ] " << what << ": " << m.vertex_count() << " vertices, " << m.triangle_count()
-            << " triangles, thinnest 2A/l^2 " << part.thinnest << ", T-vertex candidates across polygons " << shared
+            << " triangles, thinnest 2A/l^2 " << mf.thinnest << ", T-vertex candidates across polygons " << mf.shared
             << "; traced d0/d1/d2 " << out.direct.discontinuities.traced[0] << "/"
             << out.direct.discontinuities.traced[1] << "/" << out.direct.discontinuities.traced[2]
-            << "; direct light landing " << incident / emitted << " of emitted (photons " << mc.fraction << " +- "
-            << mc.sigma << ")" << (out.full ? ", solve (absorbed + escaped) / emitted " : "")
+            << "; direct light landing " << l.incident / l.emitted << " of emitted (photons " << l.mc.fraction
+            << " +- " << l.mc.sigma << ")" << (out.full ? ", solve (absorbed + escaped) / emitted " : "")
             << (out.full ? std::to_string(balance) : std::string()) << "; brute force at " << df.checked
             << " vertices (" << df.penumbra << " in a penumbra, " << df.skipped_ambiguous
             << " skipped on a plane): max rel " << df.worst_rel << ", max z " << df.worst_z << "; runs " << t_runs
-            << " s, checks " << seconds_since(t0) - t_runs << " s\n";
+            << " s, checks " << t_all - t_runs << " s\n";
+}
+
+/// Runs the case through one mesher and checks every invariant.
+Outcome check_with(const std::string& name, const Scene& scene, MeshMethod method, const CaseOptions& o) {
+  Outcome out;
+  const std::string what = name + (method == MeshMethod::uniform ? " [uniform]" : " [discontinuity]");
+  const auto t0 = std::chrono::steady_clock::now();
+  if (!run_case(what, scene, method, o, out)) return out;
+  const double t_runs = seconds_since(t0);
+  out.ran = true;
+  const Mesh& m = out.direct.mesh;
+  const MeshFigures mf = expect_sound_mesh(what, scene, m);
+  const Landing l = check_direct_energy(what, scene, method, o, out);
+  const stability::DirectFigures df = stability::expect_direct_matches_truth(
+      scene, m, what, o.truth_vertices, o.per_side, hash_ids(0x57ab, m.vertex_count()));
+  EXPECT_GT(df.checked, 0) << what << ": no vertex compared with the brute force";
+  const double balance = out.full ? check_full_solve(what, *out.full, l.emitted, o) : 0.0;
+  print_case_figures(what, out, mf, l, balance, df, t_runs, seconds_since(t0));
   return out;
 }
 
