@@ -497,70 +497,96 @@ TEST(StabilityScale, ScaledBy1eMinus4And1e4) {
 // ---------------------------------------------------------------------------
 // A tiny light is a point light.
 
-TEST(StabilityScale, TinyLightIsAPointLight) {
-  // Side 1e-6 of the room's size; radiance chosen so that the intensity
-  // Ke * A is 1 W/sr (the light's own radiosity is then ~8e10 W/m^2).
+/// The tiny light's side: 1e-6 of the room's size.
+double tiny_light_side() { return 1e-6 * std::sqrt(16.0 + 9 + 16); }
+
+/// The floor, a wall x = -2, an occluder, and a square light of `side` at
+/// y = 3 whose radiance makes the intensity Ke * A 1 W/sr.
+Scene tiny_light_scene(double side) {
   Base s(true, false);
   s.b.polygon({{-2, 0, -2}, {-2, 3, -2}, {-2, 3, 2}, {-2, 0, 2}}, s.white);  // a wall x = -2
   s.b.polygon(horizontal(-0.4, 0.4, -0.3, 0.5, 1.4, true), s.white);         // an occluder
-  const double side = 1e-6 * std::sqrt(16.0 + 9 + 16);
   const float ke = float(1.0 / (side * side));
   const int lamp = s.b.material("tiny", {0, 0, 0}, {ke, ke, ke});
   const Vec3 c{0.3, 3.0, -0.2};
   s.b.polygon(horizontal(c.x - side / 2, c.x + side / 2, c.z - side / 2, c.z + side / 2, c.y, false), lamp);
-  const Scene scene = s.b.build();
-  ASSERT_NEAR(scene.size() * 1e-6, side, 1e-3 * side);
-  const Outcome r = check_case("tiny light (1e-6 of the room)", scene);
-  ASSERT_TRUE(r.ran);
-  // Closed form of a point source of power E A: B = rho E A cos cos' / (pi r^2)
-  // where all four corners are seen, 0 where none is; vertices in the
-  // (1e-6-wide) penumbra are skipped.
+  return s.b.build();
+}
+
+/// Closed form of a point source of power E A at the light's centroid:
+/// B = rho E A cos cos' / (pi r^2) at x on polygon p (unoccluded).
+double point_light_radiosity(const Scene& scene, const ScenePolygon& L, double e_a, int p, const Vec3& x) {
+  const double rho = double(scene.material_of(p).reflectance.r);
+  const Vec3 d = L.centroid - x;
+  const double r2 = dot(d, d);
+  const Vec3& n = scene.polygons[std::size_t(p)].normal;
+  const double cos0 = dot(n, d) / std::sqrt(r2), cos1 = -dot(L.normal, d) / std::sqrt(r2);
+  return cos0 > 0 && cos1 > 0 ? rho * e_a * cos0 * cos1 / (kPi * r2) : 0.0;
+}
+
+struct PointLightTally {
+  std::size_t lit = 0, dark = 0, penumbra = 0, ambiguous = 0;
+  double worst = 0;  // max relative error against the point light where lit
+};
+
+/// Every vertex off the light against the point light: where all four of
+/// the light's corners are seen, the closed form; where none is, 0; the
+/// penumbra and vertices on a plane are counted, not checked.
+PointLightTally expect_point_light(const Scene& scene, const Mesh& m) {
   const int light = scene.lights[0];
   const ScenePolygon& L = scene.polygons[std::size_t(light)];
   const double e_a = double(scene.material_of(light).emission.r) * kPi * L.area;
   const std::vector<int> skip{light};
   const test::BruteOcclusion occ(scene, skip);
-  const Mesh& m = r.direct.mesh;
   const double hair = SceneTolerances::of(scene).side_offset;
-  std::size_t lit = 0, dark = 0, penumbra = 0, ambiguous = 0;
-  double worst = 0;
+  PointLightTally t;
   for (std::size_t v = 0; v < m.vertex_count(); ++v) {
     const int p = m.vertex_polygon[v];
     if (p == light) continue;
     if (stability::ambiguous_vertex(scene, m, v, 1e-6 * scene.size())) {
-      ++ambiguous;
+      ++t.ambiguous;
       continue;
     }
     const Vec3 x = m.positions[v] + m.side_of(v) * hair;
     int seen = 0;
     for (const Vec3& q : L.vertices) seen += !occ.blocked(x, q);
-    const double rho = double(scene.material_of(p).reflectance.r);
-    const Vec3 d = L.centroid - x;
-    const double r2 = dot(d, d);
-    const Vec3& n = scene.polygons[std::size_t(p)].normal;
-    const double cos0 = dot(n, d) / std::sqrt(r2), cos1 = -dot(L.normal, d) / std::sqrt(r2);
-    const double point = cos0 > 0 && cos1 > 0 ? rho * e_a * cos0 * cos1 / (kPi * r2) : 0.0;
+    const double point = point_light_radiosity(scene, L, e_a, p, x);
     const double got = double(m.radiosity[v].r);
     if (seen == 4) {
-      ++lit;
+      ++t.lit;
       // The polygon and the point differ by ~(side / r)^2 = 1e-12 and float
       // storage adds 6e-8, but Lambert's contour formula sums edge terms of
       // size side / r to a result of size (side / r)^2: it keeps only about
       // eps (r / side)^2 ~ 1e-4 of relative precision at r = 4.5 (measured:
       // 2e-5 at the vertices; 1.7e-4 for side 1e-6 at r = 3.5, 4e-2 for 1e-7).
       EXPECT_NEAR(got, point, 2e-4 * point) << "vertex " << v << " at " << m.positions[v];
-      if (point > 0) worst = std::max(worst, std::abs(got - point) / point);
+      if (point > 0) t.worst = std::max(t.worst, std::abs(got - point) / point);
     } else if (seen == 0) {
-      ++dark;
+      ++t.dark;
       EXPECT_EQ(got, 0.0) << "vertex " << v << " at " << m.positions[v] << " is in the umbra";
     } else {
-      ++penumbra;
+      ++t.penumbra;
     }
   }
-  EXPECT_GT(lit, 100u);
-  EXPECT_GT(dark, 5u);
-  std::cout << "[ figures  ] tiny light: " << lit << " lit vertices (max rel error against the point light " << worst
-            << "), " << dark << " in the umbra, " << penumbra << " in the penumbra, " << ambiguous
+  return t;
+}
+
+TEST(StabilityScale, TinyLightIsAPointLight) {
+  // Side 1e-6 of the room's size; radiance chosen so that the intensity
+  // Ke * A is 1 W/sr (the light's own radiosity is then ~8e10 W/m^2).
+  const double side = tiny_light_side();
+  const Scene scene = tiny_light_scene(side);
+  ASSERT_NEAR(scene.size() * 1e-6, side, 1e-3 * side);
+  const Outcome r = check_case("tiny light (1e-6 of the room)", scene);
+  ASSERT_TRUE(r.ran);
+  // Closed form of a point source of power E A: B = rho E A cos cos' / (pi r^2)
+  // where all four corners are seen, 0 where none is; vertices in the
+  // (1e-6-wide) penumbra are skipped.
+  const PointLightTally t = expect_point_light(scene, r.direct.mesh);
+  EXPECT_GT(t.lit, 100u);
+  EXPECT_GT(t.dark, 5u);
+  std::cout << "[ figures  ] tiny light: " << t.lit << " lit vertices (max rel error against the point light "
+            << t.worst << "), " << t.dark << " in the umbra, " << t.penumbra << " in the penumbra, " << t.ambiguous
             << " on a plane (skipped)\n";
 }
 
