@@ -1,4 +1,4 @@
-// Hard cases stay numerically stable (issue 5, part 2). Each case is a small
+// Hard cases stay numerically stable. Each case is a small
 // scene built in code and run through the real pipeline (run_mesh_stage,
 // discontinuity mesher by default, some also --mesh uniform), asserting:
 //  - no exception, every vertex radiosity finite;
