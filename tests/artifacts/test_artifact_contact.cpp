@@ -177,18 +177,31 @@ TEST(ArtifactUnresolvedDiscontinuities, ContactLinesAreMeshEdgesSplitIntoTwoSide
   EXPECT_LT(u.covered, 0.5) << "the uniform mesh must show the artifact the test is for";
 }
 
+/// The worst error beside the contact lines (from t0 to 1 - t0 along each,
+/// see side_error) of the discontinuity mesh (d, at wd) and the uniform one
+/// (u, at wu), reported as a figure of the `span` of the lines.
+struct SideErrors {
+  double d = 0, u = 0;
+  std::string wd, wu;
+};
+SideErrors side_errors(double t0, const std::string& span) {
+  const Case& c = contact_case();
+  SideErrors e;
+  e.d = side_error(c.disc_beside, t0, &e.wd);
+  e.u = side_error(c.uniform_beside, t0, &e.wu);
+  figure("E value beside the contact lines (" + span + "), worst error / unoccluded light: discontinuity " +
+         std::to_string(e.d) + " (" + e.wd + "), uniform " + std::to_string(e.u) + " (" + e.wu + ")");
+  return e;
+}
+
 TEST(ArtifactUnresolvedDiscontinuities, ExactValueOnEachSideOfTheContactLines) {
   // 1 mm beside the middle half of each line (away from the corners, see
   // the next test), within 2 % of the unoccluded light of the exact value:
   // lit beside the box, dark under it. Measured: discontinuity 0.19 %,
   // uniform 40 % (the light under the box).
-  const Case& c = contact_case();
-  std::string wd, wu;
-  const double d = side_error(c.disc_beside, 0.25, &wd), u = side_error(c.uniform_beside, 0.25, &wu);
-  figure("E value beside the contact lines (middle half), worst error / unoccluded light: discontinuity " +
-         std::to_string(d) + " (" + wd + "), uniform " + std::to_string(u) + " (" + wu + ")");
-  EXPECT_LT(d, 0.02);
-  EXPECT_GT(u, 0.02) << "the uniform mesh must show the artifact the test is for";
+  const SideErrors e = side_errors(0.25, "middle half");
+  EXPECT_LT(e.d, 0.02);
+  EXPECT_GT(e.u, 0.02) << "the uniform mesh must show the artifact the test is for";
 }
 
 TEST(ArtifactUnresolvedDiscontinuities, ExactValueBesideTheContactCorners) {
@@ -200,18 +213,14 @@ TEST(ArtifactUnresolvedDiscontinuities, ExactValueBesideTheContactCorners) {
   // the triangles at the corner interpolate one value across the fan.
   // Measured: discontinuity 30 % (0.313 against 0.0133 W/m^2 beside the
   // shadowed face, at t = 0.988 along line 1), uniform 52 %; earlier 37 %.
-  const Case& c = contact_case();
-  std::string wd, wu;
-  const double d = side_error(c.disc_beside, 0, &wd), u = side_error(c.uniform_beside, 0, &wu);
-  figure("E value beside the contact lines (whole lines), worst error / unoccluded light: discontinuity " +
-         std::to_string(d) + " (" + wd + "), uniform " + std::to_string(u) + " (" + wu + ")");
+  const SideErrors e = side_errors(0, "whole lines");
   constexpr double kTarget = 0.02, kToday = 0.30;
-  EXPECT_GT(u, kTarget) << "the uniform mesh must show the artifact the test is for";
+  EXPECT_GT(e.u, kTarget) << "the uniform mesh must show the artifact the test is for";
   // Light leaks along the contact line next to a footprint corner (product
   // bug): a ratchet on today's level until the corner is resolved.
-  test::ratchet_at_most("light leaking beside the contact-footprint corners, worst error / unoccluded light (" + wd +
-                            ")",
-                        d, kToday, 1.1, kTarget);
+  test::ratchet_at_most("light leaking beside the contact-footprint corners, worst error / unoccluded light (" +
+                            e.wd + ")",
+                        e.d, kToday, 1.1, kTarget);
 }
 
 }  // namespace
