@@ -612,21 +612,24 @@ TEST(DiscontinuityLabels, BoxContactGivesD0EdgesOnItsBottomEdges) {
   }
 }
 
+/// The floor's labels in scene `id`, printed, with traces and constrained
+/// edges of `kind` (0, 1, 2: D0, D1, D2) among them.
+KindCounts expect_floor_kind(int id, int kind) {
+  const KindCounts k = kinds_on(get_case(id), kFloor);
+  print_kinds(id, k);
+  EXPECT_GT(k.traces[kind], 0u) << scene_name(id);
+  EXPECT_GT(k.edges[kind], 0u) << scene_name(id);
+  return k;
+}
+
 TEST(DiscontinuityLabels, ParallelEdgesGiveD1) {
-  const Case& c = get_case(kParallel);
-  const KindCounts k = kinds_on(c, kFloor);
-  print_kinds(kParallel, k);
-  EXPECT_GT(k.traces[1], 0u);
-  EXPECT_GT(k.edges[1], 0u);
-  EXPECT_GT(c.lit.discontinuities.arrangement_edges[1], 0u);
+  expect_floor_kind(kParallel, 1);
+  EXPECT_GT(get_case(kParallel).lit.discontinuities.arrangement_edges[1], 0u);
 }
 
 TEST(DiscontinuityLabels, RotatedSquareGivesD2AndNoD1) {
   const Case& c = get_case(kRotated);
-  const KindCounts k = kinds_on(c, kFloor);
-  print_kinds(kRotated, k);
-  EXPECT_GT(k.traces[2], 0u);
-  EXPECT_GT(k.edges[2], 0u);
+  const KindCounts k = expect_floor_kind(kRotated, 2);
   EXPECT_EQ(k.traces[1] + k.edges[1], 0u);
   EXPECT_EQ(c.lit.discontinuities.traced[1], 0u);
   EXPECT_EQ(c.lit.discontinuities.traced[0], 0u);
