@@ -8,6 +8,7 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <initializer_list>
 #include <memory>
 #include <utility>
 #include <vector>
@@ -155,20 +156,31 @@ TEST(PointFormFactor, CornerOfParallelRectangle) {
   }
 }
 
+/// area_form_factor(from, to) with the adaptive rule at each Gauss order:
+/// `report(order, r)` prints (and may check) each result, which must be
+/// within 1e-6 of `closed`.
+template <class Report>
+void expect_area_factor_converges(const Poly& from, const Poly& to, double closed, std::initializer_list<int> orders,
+                                  Report report) {
+  for (int order : orders) {
+    AreaQuadrature q;
+    q.order = order;
+    const AreaFormFactor r = area_form_factor(from, to, q);
+    report(order, r);
+    EXPECT_NEAR(r.factor, closed, 1e-6 * closed);
+  }
+}
+
 TEST(AreaFormFactor, ParallelUnitSquares) {
   const Poly from = rect({0, 0, 0}, {1, 0, 0}, {0, 1, 0});
   const Poly to = rect({0, 0, 1}, {0, 1, 0}, {1, 0, 0});  // facing down
   const double closed = parallel_rectangles(1, 1, 1);
   EXPECT_NEAR(closed, 0.1998249, 1e-7);
-  for (int order : {2, 4, 6}) {
-    AreaQuadrature q;
-    q.order = order;
-    const AreaFormFactor r = area_form_factor(from, to, q);
+  expect_area_factor_converges(from, to, closed, {2, 4, 6}, [&](int order, const AreaFormFactor& r) {
     std::printf("  parallel squares, order %d: F = %.12f, error %.2e (estimate %.2e), %d triangles\n", order,
                 r.factor, std::abs(r.factor - closed) / closed, r.error, r.triangles);
-    EXPECT_NEAR(r.factor, closed, 1e-6 * closed);
     EXPECT_NEAR(r.factor, 0.1998249, 1e-6 * 0.1998249);
-  }
+  });
 }
 
 TEST(AreaFormFactor, PerpendicularSquaresSharingAnEdge) {
@@ -179,16 +191,12 @@ TEST(AreaFormFactor, PerpendicularSquaresSharingAnEdge) {
   const Poly wall = rect({0, 0, 0}, {0, 0, 1}, {1, 0, 0});  // y = 0, facing +y
   const double closed = perpendicular_rectangles(1, 1, 1);
   EXPECT_NEAR(closed, 0.2000438, 1e-7);
-  for (int order : {3, 4, 6}) {
-    AreaQuadrature q;
-    q.order = order;
-    const AreaFormFactor r = area_form_factor(floor, wall, q);
+  expect_area_factor_converges(floor, wall, closed, {3, 4, 6}, [&](int order, const AreaFormFactor& r) {
     std::printf(
         "  perpendicular squares, order %d: F = %.12f, error %.2e (estimate %.2e), "
         "%d triangles, %lld point factors\n",
         order, r.factor, std::abs(r.factor - closed) / closed, r.error, r.triangles, r.evaluations);
-    EXPECT_NEAR(r.factor, closed, 1e-6 * closed);
-  }
+  });
   // A fixed rule on the two base triangles, for comparison: far from 1e-6.
   AreaQuadrature fixed;
   fixed.order = 6;
