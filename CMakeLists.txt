@@ -122,6 +122,8 @@ if(PENUMBRA_BUILD_BENCHMARKS)
   if(PENUMBRA_BENCH_SOURCES)
     add_executable(penumbra_bench ${PENUMBRA_BENCH_SOURCES})
     target_compile_definitions(penumbra_bench PRIVATE PENUMBRA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+    # The scenes built in code share tests/support/scene_builder.h (header only).
+    target_include_directories(penumbra_bench PRIVATE ${CMAKE_SOURCE_DIR}/tests)
     target_link_libraries(penumbra_bench PRIVATE penumbra_pipeline
                           benchmark::benchmark)
   endif()

@@ -14,6 +14,7 @@
 #include "pipeline/pipeline.h"
 #include "radiosity/form_factor.h"
 #include "scene/obj_loader.h"
+#include "support/scene_builder.h"
 #include "util/log.h"
 #include "util/random.h"
 
@@ -85,31 +86,27 @@ void BM_VisiblePartOfLight(benchmark::State& state) {
 }
 BENCHMARK(BM_VisiblePartOfLight)->Unit(benchmark::kMicrosecond);
 
+/// The rectangle [x0, x1] x [y0, y1] at height z, facing +z (or -z when `down`).
+std::vector<Vec3> rect(double x0, double x1, double y0, double y1, double z, bool down) {
+  std::vector<Vec3> v{{x0, y0, z}, {x1, y0, z}, {x1, y1, z}, {x0, y1, z}};
+  if (down) std::reverse(v.begin(), v.end());
+  return v;
+}
+
 /// A floor (polygon 0, z = 0, facing up), a unit square light at z = 1
 /// facing down (1) and two overlapping horizontal occluders at z = 0.3 and
 /// 0.6 (2, 3): the configuration of the backprojection unit tests.
 const Scene& two_occluders() {
   static const Scene scene = [] {
-    Scene s;
-    s.materials.push_back({"white", {0.5f, 0.5f, 0.5f}, {}});
-    s.materials.push_back({"lamp", {0, 0, 0}, {1, 1, 1}});
-    const auto rect = [&](double x0, double x1, double y0, double y1, double z, int material, bool down) {
-      std::vector<Vec3> v{{x0, y0, z}, {x1, y0, z}, {x1, y1, z}, {x0, y1, z}};
-      if (down) std::reverse(v.begin(), v.end());
-      ScenePolygon p;
-      p.vertices = std::move(v);
-      p.material = material;
-      p.obj_face = int(s.polygons.size());
-      p.update_geometry();
-      s.polygons.push_back(std::move(p));
-    };
-    rect(-2, 2, -2, 2, 0, 0, false);
-    rect(-0.5, 0.5, -0.5, 0.5, 1, 1, true);
-    rect(-0.3, 0.1, -0.3, 0.2, 0.3, 0, false);
-    rect(-0.1, 0.3, -0.1, 0.4, 0.6, 0, false);
+    test::SceneBuilder b;
+    const int white = b.material("white", {0.5f, 0.5f, 0.5f});
+    const int lamp = b.material("lamp", {0, 0, 0}, {1, 1, 1});
+    b.polygon(rect(-2, 2, -2, 2, 0, false), white);
+    b.polygon(rect(-0.5, 0.5, -0.5, 0.5, 1, true), lamp);
+    b.polygon(rect(-0.3, 0.1, -0.3, 0.2, 0.3, false), white);
+    b.polygon(rect(-0.1, 0.3, -0.1, 0.4, 0.6, false), white);
+    Scene s = b.build();
     s.path = "<two occluders>";
-    s.obj_face_count = int(s.polygons.size());
-    s.finalize();
     return s;
   }();
   return scene;
