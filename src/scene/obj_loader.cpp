@@ -410,31 +410,41 @@ bool valid_reflectance(double v) { return v >= 0 && v < 1; }
 constexpr double kMaxEmission = double(std::numeric_limits<float>::max());
 bool valid_emission(double v) { return v >= 0 && v <= kMaxEmission; }
 
-void check_reflectance(const MtlEntry& e, const tinyobj::real_t* kd) {
-  const auto bad = bad_channel(e.kd, kd, valid_reflectance);
+/// Why a reflectance v that failed valid_reflectance is refused.
+std::string reflectance_problem(double v) {
+  return !std::isfinite(v) ? std::string("not finite; it must be in [0, 1)")
+         : v < 0           ? fmt::format("{:.6g} below the allowed [0, 1)", -v)
+                           : std::string(
+                                 "outside [0, 1): a reflectance must be below 1, "
+                                 "no surface reflects all the light it receives");
+}
+
+/// Why an emission v that failed valid_emission is refused.
+std::string emission_problem(double v) {
+  return !std::isfinite(v) ? std::string("must be finite")
+         : v < 0           ? fmt::format("must not be negative ({:.6g} below 0)", -v)
+                           : fmt::format("must be at most {:.6g} (single precision)", kMaxEmission);
+}
+
+/// Throws at the first channel of colour `d` (stored as `stored`) that fails
+/// `ok`: "KEY of material 'NAME' is V in the C channel", then `join` and
+/// `problem(V)`.
+void check_colour(const MtlEntry& e, const Directive& d, const tinyobj::real_t* stored, const char* key,
+                  bool (*ok)(double), const char* join, std::string (*problem)(double)) {
+  const auto bad = bad_channel(d, stored, ok);
   if (!bad) return;
   const auto [c, v] = *bad;
-  const std::string why = !std::isfinite(v) ? std::string("not finite; it must be in [0, 1)")
-                          : v < 0           ? fmt::format("{:.6g} below the allowed [0, 1)", -v)
-                                            : std::string(
-                                                  "outside [0, 1): a reflectance must be below 1, "
-                                                            "no surface reflects all the light it receives");
-  throw InputError(
-      e.file, e.kd.line ? e.kd.line : e.line,
-      fmt::format("Kd of material '{}' is {:.6g} in the {} channel, {}", e.name, v, kChannel[c], why));
+  throw InputError(e.file, d.line ? d.line : e.line,
+                   fmt::format("{} of material '{}' is {:.6g} in the {} channel{}{}", key, e.name, v, kChannel[c],
+                               join, problem(v)));
+}
+
+void check_reflectance(const MtlEntry& e, const tinyobj::real_t* kd) {
+  check_colour(e, e.kd, kd, "Kd", valid_reflectance, ", ", reflectance_problem);
 }
 
 void check_emission(const MtlEntry& e, const tinyobj::real_t* ke) {
-  const auto bad = bad_channel(e.ke, ke, valid_emission);
-  if (!bad) return;
-  const auto [c, v] = *bad;
-  const std::string why = !std::isfinite(v) ? std::string("must be finite")
-                          : v < 0           ? fmt::format("must not be negative ({:.6g} below 0)", -v)
-                                            : fmt::format("must be at most {:.6g} (single precision)", kMaxEmission);
-  throw InputError(e.file, e.ke.line ? e.ke.line : e.line,
-                   fmt::format("Ke of material '{}' is {:.6g} in the {} channel: "
-                               "emitted radiance {}",
-                               e.name, v, kChannel[c], why));
+  check_colour(e, e.ke, ke, "Ke", valid_emission, ": emitted radiance ", emission_problem);
 }
 
 /// The k-th pre-scanned entry of that name, where k counts the earlier
