@@ -172,7 +172,9 @@ inline void report(const PartitionCounts& c, const std::string& what, double tol
   EXPECT_EQ(c.bad_inside, 0u) << what << ": vertices or centroids outside their polygon";
   EXPECT_EQ(c.bad_orient, 0u) << what << ": flipped or zero-area triangles";
   EXPECT_EQ(c.dup_edges, 0u) << what << ": directed edges used twice (overlap or fold)";
-  if (thinness_checked) EXPECT_EQ(c.degenerate, 0u) << what << ": degenerate (zero-area) triangles";
+  if (thinness_checked) {
+    EXPECT_EQ(c.degenerate, 0u) << what << ": degenerate (zero-area) triangles";
+  }
 }
 
 }  // namespace detail
