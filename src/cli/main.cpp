@@ -13,6 +13,7 @@
 #include "pipeline/evaluate.h"
 #include "pipeline/pipeline.h"
 #include "render/path_tracer.h"
+#include "render/renderer.h"
 #include "scene/obj_loader.h"
 #include "util/error.h"
 #include "util/log.h"
@@ -158,7 +159,7 @@ int cmd_mesh(const std::string& scene_path, const std::string& out, MeshCli& m, 
 
 struct RenderCli {
   std::string png, camera, lit_out;
-  int width = 0, height = 0, spp = 4;
+  int width = 0, height = 0, spp = RenderOptions{}.spp;
   double exposure = 0;
 };
 
@@ -212,7 +213,6 @@ int cmd_reference(const std::string& input, const std::string& out, const Render
   const CameraSpec cam = resolve_camera(input, r.camera, r.width, r.height);
   const Scene scene = load_obj(input);
   const auto bvh = build_scene_visibility(scene);
-  pt.spp = r.spp;
   const Image img = path_trace(scene, *bvh, PinholeCamera(cam, cam.width, cam.height), pt);
   write_images(out, r, img);
   return 0;
@@ -236,6 +236,8 @@ int cmd_compare(const std::string& a, const std::string& b, const CompareCli& c)
   std::printf("mean_relative_error_8x8_blocks %.6f\n",
               mean_relative_error(downsample(ia, 8), downsample(ib, 8)));
   std::printf("mean_ratio %.6f\n", sb > 0 ? sa / sb : 0.0);
+  const BlockError worst = worst_block_error(ia, ib, 8);
+  std::printf("worst_8x8_block %.6f at %d %d\n", worst.relative, worst.x, worst.y);
   if (!c.diff.empty()) {
     write_png(c.diff, relative_difference_image(ia, ib, c.diff_scale), 1.0);
     log_info("wrote {} (red: {} brighter, blue: darker; full at {:g} relative, yellow/cyan beyond)", c.diff, a,
@@ -302,7 +304,8 @@ void add_image_options(CLI::App& cmd, RenderCli& r) {
 CLI::App* add_render_command(CLI::App& app, Cli& c) {
   auto* render = add_command(app, c, "render", "full pipeline (SCENE.obj) or re-render (LIT.ply) to an image", "input", "SCENE.obj or LIT.ply", "IMAGE.exr (linear radiance)");
   add_image_options(*render, c.render);
-  render->add_option("--spp", c.render.spp, "samples per pixel (stratified)")->check(CLI::Range(1, 65536));
+  render->add_option("--spp", c.render.spp, "samples per pixel, stratified (default 16)")
+      ->check(CLI::Range(1, 65536));
   render->add_option("--exposure", c.render.exposure, "PNG exposure (default: automatic)")
       ->check(CLI::PositiveNumber);
   render->add_option("--lit-mesh", c.render.lit_out, "also write the lit mesh (PLY)");
@@ -314,7 +317,7 @@ CLI::App* add_render_command(CLI::App& app, Cli& c) {
 CLI::App* add_reference_command(CLI::App& app, Cli& c) {
   auto* ref = add_command(app, c, "reference", "path-traced reference image of a diffuse scene", "scene", "SCENE.obj", "REF.exr");
   add_image_options(*ref, c.render);
-  ref->add_option("--spp", c.render.spp, "samples per pixel")->check(CLI::Range(1, 1 << 24));
+  ref->add_option("--spp", c.pt.spp, "samples per pixel (default 256)")->check(CLI::Range(1, 1 << 24));
   ref->add_option("--seed", c.pt.seed, "random seed");
   ref->add_option("--exposure", c.render.exposure, "PNG exposure (default: automatic)")->check(CLI::PositiveNumber);
   add_common(*ref, c.common);

@@ -16,6 +16,23 @@ void check_image_shape(const std::string& path, const Image& image) {
                    std::to_string(image.width) + "x" + std::to_string(image.height));
 }
 
+BlockError worst_block_error(const Image& a, const Image& reference, int block, double floor) {
+  const Image da = downsample(a, block), db = downsample(reference, block);
+  if (da.pixels.size() != db.pixels.size()) throw RunError("worst_block_error: image sizes differ");
+  double mean = 0;
+  for (const Rgb& p : db.pixels) mean += double(p.luminance());
+  mean /= double(std::max<std::size_t>(1, db.pixels.size()));
+  BlockError worst;
+  for (int y = 0; y < db.height; ++y)
+    for (int x = 0; x < db.width; ++x) {
+      const double ref = double(db.at(x, y).luminance());
+      if (!(ref > 0) || ref < floor * mean) continue;
+      const double e = std::abs(double(da.at(x, y).luminance()) - ref) / ref;
+      if (e > worst.relative || worst.x < 0) worst = {e, x * block, y * block};
+    }
+  return worst;
+}
+
 Image downsample(const Image& image, int factor) {
   factor = std::max(1, factor);
   const int w = (image.width + factor - 1) / factor, h = (image.height + factor - 1) / factor;

@@ -47,6 +47,17 @@ Image downsample(const Image& image, int factor);
 /// channels. The image-comparison metric used throughout (README).
 double mean_relative_error(const Image& a, const Image& reference);
 
+/// The block of the lit scene whose mean differs most from the reference's:
+/// both images box-filtered by `block`, each block's relative error
+/// |lum(a) - lum(ref)| / lum(ref), over the blocks whose reference
+/// luminance is at least `floor` times the reference's mean (dark blocks,
+/// the background, are not judged). x, y: the block's pixel corner.
+struct BlockError {
+  double relative = 0;
+  int x = -1, y = -1;
+};
+BlockError worst_block_error(const Image& a, const Image& reference, int block, double floor = 0.1);
+
 /// False-colour map of the per-pixel relative difference of `a` from
 /// `reference`, d = (lum(a) - lum(ref)) / max(lum(ref), 1e-3 mean lum(ref)):
 /// black where they agree, a red ramp where `a` is brighter and a blue one

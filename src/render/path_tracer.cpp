@@ -113,9 +113,21 @@ class Tracer {
 
 }  // namespace
 
+struct PathTracer::Impl {
+  PathTracerOptions options;
+  Tracer tracer;
+  Impl(const Scene& s, const Visibility& v, const PathTracerOptions& o) : options(o), tracer(s, v, options) {}
+};
+
+PathTracer::PathTracer(const Scene& scene, const Visibility& bvh, const PathTracerOptions& options)
+    : impl_(std::make_unique<Impl>(scene, bvh, options)) {}
+PathTracer::~PathTracer() = default;
+
+RgbD PathTracer::radiance(const Ray& ray, Rng& rng) const { return impl_->tracer.radiance(ray, rng); }
+
 Image path_trace(const Scene& scene, const Visibility& bvh, const PinholeCamera& cam,
                  const PathTracerOptions& opt) {
-  const Tracer tracer(scene, bvh, opt);
+  const PathTracer tracer(scene, bvh, opt);
   return render_pixels(cam, opt.spp, opt.seed, "path trace",
                        [&](const Ray& r, Rng& rng) { return tracer.radiance(r, rng); });
 }

@@ -5,9 +5,11 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 
 #include "io/image.h"
 #include "render/camera.h"
+#include "util/random.h"
 
 namespace penumbra {
 
@@ -18,6 +20,22 @@ struct PathTracerOptions {
   int max_depth = 64;       // hard cap; Russian roulette ends paths long before
   int roulette_depth = 3;   // bounces before Russian roulette starts
   std::uint64_t seed = 7;
+};
+
+/// The path tracer itself: the radiance arriving along one ray, from one
+/// path (an unbiased estimate). Tests use it for the radiance leaving a
+/// surface point (B / pi), by a ray aimed at the point.
+class PathTracer {
+ public:
+  PathTracer(const Scene& scene, const Visibility& scene_bvh, const PathTracerOptions& options);
+  ~PathTracer();
+  PathTracer(const PathTracer&) = delete;
+  PathTracer& operator=(const PathTracer&) = delete;
+  RgbD radiance(const Ray& ray, Rng& rng) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
 };
 
 Image path_trace(const Scene& scene, const Visibility& scene_bvh, const PinholeCamera& camera,

@@ -1,6 +1,8 @@
 #include "render/renderer.h"
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include <tbb/parallel_for.h>
 
@@ -30,19 +32,35 @@ RgbD shade(const Mesh& mesh, const Hit& h, const Vec3& dir) {
   return b / kPi;
 }
 
+/// The cells of a side x side grid that a pixel's `n` samples take: all of
+/// them when n fills the grid, else n distinct cells drawn uniformly (a
+/// partial Fisher-Yates shuffle), so each sample is still stratified and
+/// the mean of exactly n samples stays an unbiased box filter.
+std::vector<int> sample_cells(int n, int side, Rng& rng) {
+  std::vector<int> cells(std::size_t(side) * std::size_t(side));
+  for (std::size_t i = 0; i < cells.size(); ++i) cells[i] = int(i);
+  if (std::size_t(n) == cells.size()) return cells;
+  for (std::size_t i = 0; i < std::size_t(n); ++i) {
+    const std::size_t j = i + std::size_t(rng.uniform() * double(cells.size() - i));
+    std::swap(cells[i], cells[std::min(j, cells.size() - 1)]);
+  }
+  cells.resize(std::size_t(n));
+  return cells;
+}
+
 }  // namespace
 
 Image render_pixels(const PinholeCamera& cam, int spp, std::uint64_t seed, const char* stage,
                     const RadianceFn& radiance) {
   Image img(cam.width(), cam.height());
-  const int side = std::max(1, int(std::ceil(std::sqrt(double(std::max(1, spp))))));
-  const int n = side * side;
+  const int n = std::max(1, spp);
+  const int side = int(std::ceil(std::sqrt(double(n))));
   Progress progress(stage, std::uint64_t(cam.height()));
   tbb::parallel_for(0, cam.height(), [&](int y) {
     for (int x = 0; x < cam.width(); ++x) {
       Rng rng(hash_ids(seed, std::uint64_t(y) * std::uint64_t(cam.width()) + std::uint64_t(x)));
       RgbD sum;
-      for (int k = 0; k < n; ++k) {
+      for (int k : sample_cells(n, side, rng)) {
         double u, v;
         stratified_sample(k, side, rng.uniform(), rng.uniform(), u, v);
         sum += radiance(cam.ray(x + u, y + v), rng);

@@ -14,7 +14,7 @@ namespace penumbra {
 struct Mesh;
 
 struct RenderOptions {
-  int spp = 4;  // stratified samples per pixel (rounded up to a square)
+  int spp = 16;  // samples per pixel, each in its own cell of a square grid
   std::uint64_t seed = 1;
 };
 
@@ -25,7 +25,8 @@ Image render_mesh(const Mesh& mesh, const Visibility& mesh_bvh, const PinholeCam
 void stratified_sample(int k, int side, double jx, double jy, double& u, double& v);
 
 /// The pixel loop shared by the display and the path tracer: rows in
-/// parallel, `spp` (rounded up to a square) stratified camera rays per pixel,
+/// parallel, exactly `spp` stratified camera rays per pixel (in distinct
+/// cells of the smallest square grid that holds them),
 /// each pixel's random numbers seeded from (seed, pixel index) so the image
 /// is the same at any thread count; the box-filtered mean of `radiance`.
 /// Throws RunError naming the pixel if it is not finite.
