@@ -1,6 +1,11 @@
 // The discontinuity mesher (Heckbert 1992; Lischinski, Tampieri & Greenberg
 // 1992): shadow boundaries traced per (light, receiver) pair, arranged exactly
 // per receiver, then meshed as constraints.
+#include <array>
+#include <set>
+#include <span>
+#include <tuple>
+
 #include <tbb/parallel_for.h>
 
 #include "meshing/arrangement.h"
@@ -74,6 +79,68 @@ void arrange_all(const Scene& scene, DiscontinuityBoundaries& out) {
   }
 }
 
+/// The contact lines of every polygon: the D0 contact traces on their
+/// receivers, which lie on the occluder's boundary too. Each once, whichever
+/// lights traced it.
+std::vector<std::vector<std::array<Vec3, 2>>> contact_lines(const Scene& scene, const DiscontinuityBoundaries& b) {
+  std::vector<std::vector<std::array<Vec3, 2>>> lines(scene.polygons.size());
+  std::set<std::array<double, 7>> seen;
+  auto add = [&](int polygon, Vec3 a, Vec3 c) {
+    if (std::tie(c.x, c.y, c.z) < std::tie(a.x, a.y, a.z)) std::swap(a, c);
+    if (seen.insert({double(polygon), a.x, a.y, a.z, c.x, c.y, c.z}).second) lines[std::size_t(polygon)].push_back({a, c});
+  };
+  for (std::size_t r = 0; r < b.traces.size(); ++r)
+    for (const TracedSegment& t : b.traces[r]) {
+      if (t.type != EventType::contact) continue;
+      add(int(r), t.a, t.b);
+      if (t.occluder >= 0) add(t.occluder, t.a, t.b);
+    }
+  return lines;
+}
+
+/// Rows of points along `line` at distance d on either side, about 2d
+/// apart, kept where they lie inside the polygon `loop` by more than d / 2.
+void grading_row(const Frame& frame, std::span<const Vec2> loop, const std::array<Vec3, 2>& line, double d,
+                 std::vector<Vec3>& out) {
+  const Vec2 a = frame.to_local(line[0]), b = frame.to_local(line[1]);
+  const double len = length(b - a);
+  if (!(len > d)) return;
+  const Vec2 u = (b - a) * (1 / len), w{-u.y, u.x};
+  const int n = std::max(1, int(std::ceil(len / (2 * d))));
+  for (int i = 0; i < n; ++i) {
+    const Vec2 along = a + u * (len * (i + 0.5) / n);
+    for (const double side : {d, -d}) {
+      const Vec2 q = along + w * side;
+      if (!point_in_polygon(loop, q)) continue;
+      bool clear = true;
+      for (std::size_t k = 0; k < loop.size() && clear; ++k)
+        clear = segment_distance(loop[k], loop[(k + 1) % loop.size()], q) > 0.5 * d;
+      if (clear) out.push_back(frame.to_world(q));
+    }
+  }
+}
+
+/// A boundary layer at contact lines: the indirect light there has a
+/// logarithmic profile (a point at height h above the floor sees the floor
+/// within about h of the foot, which the contact darkens), which one linear
+/// element over max_edge smears into a bright band. Rows of vertices at
+/// max_edge / 2, / 4, ... resolve it geometrically, as boundary layers are
+/// meshed in finite elements.
+std::vector<std::vector<Vec3>> contact_grading(const Scene& scene, const DiscontinuityBoundaries& b,
+                                               const MeshingOptions& opt) {
+  const auto lines = contact_lines(scene, b);
+  std::vector<std::vector<Vec3>> out(scene.polygons.size());
+  for (std::size_t p = 0; p < lines.size(); ++p) {
+    if (lines[p].empty()) continue;
+    const Frame frame = Frame::from_polygon(scene.polygons[p].vertices);
+    std::vector<Vec2> loop;
+    for (const Vec3& v : scene.polygons[p].vertices) loop.push_back(frame.to_local(v));
+    for (const auto& line : lines[p])
+      for (int k = 1; k <= opt.contact_grading; ++k) grading_row(frame, loop, line, opt.max_edge / double(1 << k), out[p]);
+  }
+  return out;
+}
+
 }  // namespace
 
 DiscontinuityBoundaries trace_boundaries(const Scene& scene, const Visibility& vis, const PairTable& pairs,
@@ -92,6 +159,10 @@ DiscontinuityMesh mesh_boundaries(const Scene& scene, const DiscontinuityBoundar
                                   const MeshingOptions& options) {
   MeshingOptions opt = options;
   if (!(opt.max_edge > 0)) opt.max_edge = default_max_edge(scene);
+  const auto grading = contact_grading(scene, boundaries, opt);
+  opt.extra_points.resize(scene.polygons.size());
+  for (std::size_t p = 0; p < grading.size(); ++p)
+    opt.extra_points[p].insert(opt.extra_points[p].end(), grading[p].begin(), grading[p].end());
   DiscontinuityMesh out;
   out.traces = boundaries.traces;
   out.stats = boundaries.stats;

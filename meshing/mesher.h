@@ -30,6 +30,10 @@ struct MeshingOptions {
   /// Extra vertices per polygon (adaptive refinement puts them where the
   /// interpolation error is large); kept as they are. May be empty.
   std::vector<std::vector<Vec3>> extra_points;
+  /// Discontinuity meshes: rows of vertices graded toward every contact line
+  /// (an occluder standing on the receiver), at max_edge / 2^k for k = 1 ..
+  /// contact_grading, on both polygons. 0: none.
+  int contact_grading = 3;
 };
 
 /// The max_edge used when none is given: 1/24 of the scene's size.

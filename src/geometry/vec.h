@@ -96,9 +96,10 @@ struct Bounds3 {
   double max_abs() const {
     return empty() ? 0.0 : std::max(max_abs_component(lo), max_abs_component(hi));
   }
-  bool overlaps(const Bounds3& b) const {
-    return lo.x <= b.hi.x && b.lo.x <= hi.x && lo.y <= b.hi.y && b.lo.y <= hi.y &&
-           lo.z <= b.hi.z && b.lo.z <= hi.z;
+  /// Whether the boxes meet, or come within `margin` of each other.
+  bool overlaps(const Bounds3& b, double margin = 0) const {
+    return lo.x <= b.hi.x + margin && b.lo.x <= hi.x + margin && lo.y <= b.hi.y + margin &&
+           b.lo.y <= hi.y + margin && lo.z <= b.hi.z + margin && b.lo.z <= hi.z + margin;
   }
 };
 

@@ -34,6 +34,7 @@
 #include <cmath>
 #include <memory>
 #include <mutex>
+#include <span>
 
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
@@ -73,19 +74,23 @@ struct Node {
   RgbD rho, direct;       // direct: mean irradiance over the element
   std::array<RgbD, 2> half_direct;  // its integrals over the two halves
   int child_index = 0;
+  bool bisected = true;   // made by bisecting its parent (else by a contact plane's cut)
   RgbD reflected;         // R = B - E, the mean over the element
   RgbD indirect;          // H from the links (last sweep; the mean, above the leaves)
   RgbD next;              // Jacobi scratch
   std::vector<Link> links;  // as refined: to this element, from sources at any level
   std::vector<Link> flat;   // leaves: own and ancestors' links, factors from here
   Node* parent = nullptr;
-  std::array<std::unique_ptr<Node>, 2> kid;
+  std::array<std::unique_ptr<Node>, 3> kid;  // two halves, or the up to three pieces of a cut
+  int kids = 0;
   std::once_flag split_once;
   std::atomic<bool> split_done{false};
   bool splittable = false;      // above the size floor of the BF oracle
+  bool on_contact = false;      // a corner on the plane of a polygon in contact with its own
   bool straddle_splittable = false;  // may split for plane crossings (the same floor for now)
 
   bool leaf() const { return !split_done.load(std::memory_order_acquire); }
+  std::span<const std::unique_ptr<Node>> children() const { return {kid.data(), std::size_t(kids)}; }
 };
 
 double mean(const RgbD& c) { return c.mean(); }
@@ -137,6 +142,13 @@ struct Context {
   const SolverOptions& opt;
   double min_edge = 0;
   double epsilon_power = 0;  // W: links carrying less are accepted
+  /// Per polygon, the polygons whose planes it must not straddle: those
+  /// touching it where it reaches across their plane (contact_polygons).
+  std::vector<std::vector<int>> contacts{};
+  /// Per polygon, every polygon in contact with it (either touching the
+  /// other): elements on their planes refine down to contact_edge.
+  std::vector<std::vector<int>> touching{};
+  double contact_edge = 0;
   // Direct-light quadrature: relative and absolute (W/m^2 times area)
   // tolerances, and the edge below which it stops bisecting.
   double quadrature_relative = 2e-3, quadrature_floor = 0, quadrature_edge = 0;
@@ -206,6 +218,22 @@ void integrate_direct(const Context& c, Node& n, const RgbD* known) {
   n.direct = (n.half_direct[0] + n.half_direct[1]) / n.area;
 }
 
+/// Whether the point lies on the plane of a polygon in contact with `polygon`.
+bool on_contact_plane(const Context& c, int polygon, const Vec3& x) {
+  for (int other : c.touching[std::size_t(polygon)])
+    if (std::abs(c.scene.polygons[std::size_t(other)].plane.signed_distance(x)) <= c.plane_tolerance) return true;
+  return false;
+}
+
+/// Whether a corner of n lies on the plane of a polygon in contact with n's
+/// polygon: the element borders the contact line, where the indirect light
+/// has a logarithmic profile and the BF oracle may refine below min_edge.
+bool on_contact_plane(const Context& c, const Node& n) {
+  for (const Vec3& x : n.corner)
+    if (on_contact_plane(c, n.polygon, x)) return true;
+  return false;
+}
+
 void init_node(Context& c, Node& n) {
   n.centroid = (n.corner[0] + n.corner[1] + n.corner[2]) / 3.0;
   n.area = 0.5 * length(cross(n.corner[1] - n.corner[0], n.corner[2] - n.corner[0]));
@@ -213,30 +241,72 @@ void init_node(Context& c, Node& n) {
     n.radius = std::max(n.radius, distance(n.corner[std::size_t(k)], n.centroid));
     n.longest = std::max(n.longest, distance(n.corner[std::size_t(k)], n.corner[std::size_t((k + 1) % 3)]));
   }
-  n.splittable = n.longest > 2 * c.min_edge;
+  n.on_contact = on_contact_plane(c, n);
+  n.splittable = n.longest > 2 * (n.on_contact ? c.contact_edge : c.min_edge);
   n.straddle_splittable = n.splittable;
   n.rho = to_double(c.scene.material_of(n.polygon).reflectance);
-  integrate_direct(c, n, n.parent ? &n.parent->half_direct[std::size_t(n.child_index)] : nullptr);
+  integrate_direct(c, n, n.parent && n.bisected ? &n.parent->half_direct[std::size_t(n.child_index)] : nullptr);
   const RgbD inherited = n.parent ? n.parent->indirect : RgbD{};
   n.indirect = inherited;
   n.reflected = n.rho * (n.direct + inherited);
   c.nodes.fetch_add(1, std::memory_order_relaxed);
 }
 
-/// Splits across the longest edge, once, whichever thread asks first.
+/// Whether the triangle has corners on both sides of the plane, beyond the
+/// scene's length tolerance.
+bool straddles_plane(const Context& c, const Tri& t, const Plane& plane) {
+  bool front = false, back = false;
+  for (const Vec3& x : t) {
+    const double s = plane.signed_distance(x);
+    front = front || s > c.plane_tolerance;
+    back = back || s < -c.plane_tolerance;
+  }
+  return front && back;
+}
+
+/// The first contact plane of n's polygon that n straddles, or null.
+const Plane* straddled_contact(const Context& c, const Node& n) {
+  for (int other : c.contacts[std::size_t(n.polygon)]) {
+    const Plane& plane = c.scene.polygons[std::size_t(other)].plane;
+    if (straddles_plane(c, n.corner, plane)) return &plane;
+  }
+  return nullptr;
+}
+
+/// The triangle cut by the plane: the fans of its parts on either side
+/// (a triangle and a quadrilateral: three triangles), counter-clockwise.
+std::vector<Tri> cut(const Context& c, const Tri& t, const Plane& plane) {
+  std::vector<Tri> out;
+  for (const Plane& side : {plane, Plane{plane.normal * -1.0, -plane.offset}}) {
+    const std::vector<Vec3> part = clip_polygon(t, side, c.plane_tolerance);
+    for (std::size_t k = 1; k + 1 < part.size(); ++k)
+      if (tri_area({part[0], part[k], part[k + 1]}) > 0) out.push_back({part[0], part[k], part[k + 1]});
+  }
+  return out;
+}
+
+/// Splits once, whichever thread asks first, the same way whoever asks: an
+/// element that straddles a contact plane of its polygon (the floor across
+/// the foot of a box's side) is cut by the first such plane exactly, so no
+/// element reaches across a contact line; any other splits across its
+/// longest edge.
 void split(Context& c, Node& n) {
   if (!n.leaf()) return;
   std::call_once(n.split_once, [&] {
+    const Plane* contact = straddled_contact(c, n);
     const auto h = halves(n.corner);
-    for (int i = 0; i < 2; ++i) {
+    const std::vector<Tri> pieces = contact ? cut(c, n.corner, *contact) : std::vector<Tri>{h[0], h[1]};
+    for (std::size_t i = 0; i < pieces.size() && i < n.kid.size(); ++i) {
       auto child = std::make_unique<Node>();
-      child->corner = h[std::size_t(i)];
+      child->corner = pieces[i];
       child->polygon = n.polygon;
       child->parent = &n;
-      child->child_index = i;
-      child->key = hash_ids(n.key, std::uint64_t(i + 1), 0xb15ec7);
+      child->child_index = int(i);
+      child->bisected = !contact;
+      child->key = hash_ids(n.key, std::uint64_t(i + 1), contact ? 0xc07ac7 : 0xb15ec7);
       init_node(c, *child);
-      n.kid[std::size_t(i)] = std::move(child);
+      n.kid[i] = std::move(child);
+      ++n.kids;
     }
     n.split_done.store(true, std::memory_order_release);
   });
@@ -289,6 +359,17 @@ bool straddles(const Context& c, const Node& p, const Node& q) {
   return front && back;
 }
 
+/// Whether n must split before it exchanges with `other`: it straddles the
+/// other's plane and is above the size floor, or that plane is one of its
+/// polygon's contact planes, where a straddling element would mix the lit
+/// part with the dark one (the footprint under a box) at any size.
+bool must_split(const Context& c, const Node& n, const Node& other) {
+  if (!straddles(c, n, other)) return false;
+  if (n.straddle_splittable) return true;
+  const auto& contacts = c.contacts[std::size_t(n.polygon)];
+  return std::find(contacts.begin(), contacts.end(), other.polygon) != contacts.end();
+}
+
 /// HSA91's Refine: link p (receiver) to q (source), or split the element
 /// that subtends more and recurse. Links go to p's subtree only, so tasks
 /// over different receiver roots never write the same node.
@@ -296,17 +377,17 @@ void refine(Context& c, Node& p, Node& q, PairClass cls) {
   const double f = point_front_form_factor(p.centroid, c.normal(p), q.corner, c.normal(q));
   // A receiver that straddles the source's plane (the floor around a box's
   // side) sees it from part of its area only: the centroid tells nothing.
-  if (p.straddle_splittable && straddles(c, p, q)) {
+  if (must_split(c, p, q)) {
     split(c, p);
-    for (auto& k : p.kid) refine(c, *k, q, cls);
+    for (auto& k : p.children()) refine(c, *k, q, cls);
     return;
   }
   // A source that straddles the receiver's plane (the floor around a box,
   // seen from the box's side) shows only its front part, while its radiosity
   // is the mean over all of it (the dark floor under the box included).
-  if (q.straddle_splittable && straddles(c, q, p)) {
+  if (must_split(c, q, p)) {
     split(c, q);
-    for (auto& k : q.kid) refine(c, p, *k, cls);
+    for (auto& k : q.children()) refine(c, p, *k, cls);
     return;
   }
   if (!(f > 0)) return;
@@ -323,7 +404,7 @@ void refine(Context& c, Node& p, Node& q, PairClass cls) {
     else target = p.splittable ? &p : (q.splittable ? &q : nullptr);
     if (target) {
       split(c, *target);
-      for (auto& k : target->kid) {
+      for (auto& k : target->children()) {
         if (target == &q) refine(c, p, *k, cls);
         else refine(c, *k, q, cls);
       }
@@ -337,14 +418,14 @@ template <class F>
 void visit(Node& n, F&& f) {
   f(n);
   if (!n.leaf())
-    for (auto& k : n.kid) visit(*k, f);
+    for (auto& k : n.children()) visit(*k, f);
 }
 
 /// R = rho H_direct at the leaves, averaged up: the first bounce alone.
 RgbD reset_to_direct(Node& n) {
   if (n.leaf()) return n.reflected = n.rho * n.direct;
   RgbD sum;
-  for (auto& k : n.kid) sum += reset_to_direct(*k) * k->area;
+  for (auto& k : n.children()) sum += reset_to_direct(*k) * k->area;
   return n.reflected = sum / n.area;
 }
 
@@ -355,7 +436,7 @@ void pull(Node& n) {
     return;
   }
   RgbD r, h;
-  for (auto& k : n.kid) {
+  for (auto& k : n.children()) {
     pull(*k);
     r += k->reflected * k->area;
     h += k->indirect * k->area;
@@ -445,10 +526,77 @@ const Node* locate(const Hierarchy& h, int polygon, const Vec3& x, const Vec3& n
     if (!best || s > best_score) { best = r; best_score = s; }
   }
   while (best && !best->leaf()) {
-    const double s0 = score(*best->kid[0]), s1 = score(*best->kid[1]);
-    best = s0 >= s1 ? best->kid[0].get() : best->kid[1].get();
+    const Node* next = nullptr;
+    double next_score = -HUGE_VAL;
+    for (const auto& k : best->children()) {
+      const double s = score(*k);
+      if (!next || s > next_score) next = k.get(), next_score = s;
+    }
+    best = next;
   }
   return best;
+}
+
+/// Whether some point of a's boundary on b's plane (a vertex within tol of
+/// it, or where an edge crosses it) lies on b, within tol.
+bool touches(const ScenePolygon& a, const ScenePolygon& b, double tol) {
+  const Frame frame = Frame::from_polygon(b.vertices);
+  std::vector<Vec2> loop;
+  for (const Vec3& v : b.vertices) loop.push_back(frame.to_local(v));
+  auto on_b = [&](const Vec3& x) {
+    const Vec2 q = frame.to_local(x);
+    if (point_in_polygon(loop, q)) return true;
+    for (std::size_t i = 0; i < loop.size(); ++i)
+      if (segment_distance(loop[i], loop[(i + 1) % loop.size()], q) <= tol) return true;
+    return false;
+  };
+  for (std::size_t i = 0; i < a.vertices.size(); ++i) {
+    const Vec3 &x = a.vertices[i], &y = a.vertices[(i + 1) % a.vertices.size()];
+    const double dx = b.plane.signed_distance(x), dy = b.plane.signed_distance(y);
+    if (std::abs(dx) <= tol && on_b(x)) return true;
+    if (((dx > tol && dy < -tol) || (dx < -tol && dy > tol)) && on_b(x + (y - x) * (dx / (dx - dy)))) return true;
+  }
+  return false;
+}
+
+struct Contacts {
+  std::vector<std::vector<int>> cut;       // a touches b and b reaches across a's plane
+  std::vector<std::vector<int>> touching{};  // the two sides of each such contact
+};
+
+/// Whether b has vertices on both sides of a's plane, beyond tol.
+bool reaches_across(const ScenePolygon& b, const ScenePolygon& a, double tol) {
+  bool front = false, back = false;
+  for (const Vec3& x : b.vertices) {
+    front = front || a.plane.signed_distance(x) > tol;
+    back = back || a.plane.signed_distance(x) < -tol;
+  }
+  return front && back;
+}
+
+/// The contacts: a polygon a touching b where b reaches across a's plane (a
+/// box's side standing on a floor, a wall piercing it). Along such a line
+/// the light on b jumps (lit floor, dark footprint), so elements of b are
+/// cut by a's plane (split), and on both sides the indirect light has a
+/// logarithmic profile. A floor meeting a wall at its own edge (a room's
+/// corner) reaches across neither plane: no contact.
+Contacts contact_polygons(const Scene& scene, double tol) {
+  const std::size_t n = scene.polygons.size();
+  Contacts out{std::vector<std::vector<int>>(n), std::vector<std::vector<int>>(n)};
+  tbb::parallel_for(std::size_t(0), n, [&](std::size_t b) {
+    const ScenePolygon& pb = scene.polygons[b];
+    for (std::size_t a = 0; a < n; ++a) {
+      const ScenePolygon& pa = scene.polygons[a];
+      if (a != b && pa.bounds.overlaps(pb.bounds, tol) && reaches_across(pb, pa, tol) && touches(pa, pb, tol))
+        out.cut[b].push_back(int(a));
+    }
+  });
+  for (std::size_t b = 0; b < n; ++b)  // serial: the same order at any thread count
+    for (int a : out.cut[b]) {
+      out.touching[b].push_back(a);
+      out.touching[std::size_t(a)].push_back(int(b));
+    }
+  return out;
 }
 
 /// Roots: every polygon's triangles, keyed by (polygon, triangle).
@@ -489,6 +637,11 @@ void set_tolerances(Context& c, double power) {
   c.quadrature_floor = 1e-4 * power / std::max(area, 1e-300);
   c.quadrature_edge = c.min_edge / 8;
   c.plane_tolerance = SceneTolerances::of(c.scene).length;
+  Contacts contacts = contact_polygons(c.scene, SceneTolerances::of(c.scene).coincident);
+  c.contacts = std::move(contacts.cut);
+  c.touching = std::move(contacts.touching);
+  // Along contacts, down to the display mesh's finest grading row.
+  c.contact_edge = c.min_edge / 4;
 }
 
 /// HSA91's initial linking and refinement, from the latest radiosities:
@@ -536,15 +689,33 @@ int sweep(Hierarchy& h, int bounces, double stop, double& residual) {
   return solve(h, -1, stop, residual);
 }
 
-/// Indirect irradiance at one display vertex, from its leaf's and its
-/// ancestors' links. Where something may block a link, the vertex casts its
-/// own rays: the element-to-element fraction would carry the shadow of the
-/// part of a leaf under a box to the vertex beside it (a dark band along
-/// contacts).
-RgbD gather_vertex(const Context& c, const Hierarchy& h, const Mesh& mesh, std::size_t v) {
-  const int p = mesh.vertex_polygon[v];
+/// What the point x (normal n) gathers through link l from `source` (the
+/// link's source or one of its descendants). A point closer to the source
+/// than its size sees its radiosity vary across it (the floor darkening
+/// toward a box's foot, seen from just above the foot): where the source
+/// has children, their own radiosities are gathered instead, down to the
+/// finest elements the hierarchy made there.
+RgbD gather_source(const Context& c, const Vec3& x, const Vec3& n, const Node& source, const Link& l,
+                   std::uint64_t id) {
+  if (!source.leaf() && distance(x, source.centroid) < 2 * source.radius) {
+    RgbD sum;
+    for (const auto& k : source.children()) sum += gather_source(c, x, n, *k, l, id);
+    return sum;
+  }
+  const double f = point_front_form_factor(x, n, source.corner, c.normal(source));
+  if (!(f > 0)) return {};
+  const double vis =
+      l.occludable ? point_visibility(c, x, n, source, hash_ids(id, source.key, 0x7e47)) : l.visibility;
+  return source.reflected * (f * vis);
+}
+
+/// Indirect irradiance at the point x of polygon p, from the links of the
+/// leaf holding it and of its ancestors, with exact point factors. Where
+/// something may block a link, the point casts its own rays (seeded by `id`
+/// and the source): the element-to-element fraction would carry the shadow
+/// of the part of a leaf under a box to the point beside it.
+RgbD gather_point(const Context& c, const Hierarchy& h, int p, Vec3 x, std::uint64_t id) {
   const Vec3& nrm = c.scene.polygons[std::size_t(p)].normal;
-  Vec3 x = mesh.positions[v] + mesh.side_of(v) * SceneTolerances::of(c.scene).side_offset;
   const Node* leaf = locate(h, p, x, nrm);
   if (!leaf) return {};
   // A millionth of the way into the leaf: at a corner or on an edge of the
@@ -554,14 +725,22 @@ RgbD gather_vertex(const Context& c, const Hierarchy& h, const Mesh& mesh, std::
   x = x + (leaf->centroid - x) * 1e-6;
   RgbD hi;
   for (const Node* n = leaf; n; n = n->parent)
-    for (const Link& l : n->links) {
-      const double f = point_front_form_factor(x, nrm, l.source->corner, c.normal(*l.source));
-      if (!(f > 0)) continue;
-      const double vis =
-          l.occludable ? point_visibility(c, x, nrm, *l.source, hash_ids(v, l.source->key, 0x7e47)) : l.visibility;
-      hi += l.source->reflected * (f * vis);
-    }
+    for (const Link& l : n->links) hi += gather_source(c, x, nrm, *l.source, l, id);
   return hi;
+}
+
+/// The indirect irradiance of every display vertex, a point value each (the
+/// display mesh is graded toward contact lines, where it varies fastest).
+std::vector<RgbD> display_gather(const Context& c, const Hierarchy& h, const Mesh& mesh) {
+  std::vector<RgbD> indirect(mesh.vertex_count());
+  Progress progress("hierarchical display gather", mesh.vertex_count());
+  tbb::parallel_for(std::size_t(0), mesh.vertex_count(), [&](std::size_t v) {
+    const Vec3 x = mesh.positions[v] + mesh.side_of(v) * SceneTolerances::of(c.scene).side_offset;
+    indirect[v] = gather_point(c, h, mesh.vertex_polygon[v], x, v);
+    progress.advance();
+  });
+  progress.done();
+  return indirect;
 }
 
 /// B = E + rho (H_direct + H_indirect) at every display vertex, the indirect
@@ -621,15 +800,7 @@ SolveResult solve_hierarchical(const Scene& scene, Mesh& mesh, const Visibility&
   }
   out.residual = power > 0 && rounds > 0 ? residual / power : 0.0;
 
-  std::vector<RgbD> indirect(mesh.vertex_count());
-  if (rounds > 0) {
-    Progress progress("hierarchical display gather", mesh.vertex_count());
-    tbb::parallel_for(std::size_t(0), mesh.vertex_count(), [&](std::size_t v) {
-      indirect[v] = gather_vertex(c, h, mesh, v);
-      progress.advance();
-    });
-    progress.done();
-  }
+  std::vector<RgbD> indirect = rounds > 0 ? display_gather(c, h, mesh) : std::vector<RgbD>(mesh.vertex_count());
   write_radiosity(scene, mesh, direct_vertex, indirect);
   account_energy(h, out);
   out.nodes = c.nodes.load();

@@ -1,0 +1,156 @@
+// The image as accurate as the mesh: the light at contacts (a box standing on
+// a floor) against the path tracer, the hierarchical solve's energy against
+// the dense one, and the renderer's sampling and image metrics.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "geometry/mesh_locator.h"
+#include "io/image.h"
+#include "pipeline/pipeline.h"
+#include "render/path_tracer.h"
+#include "render/renderer.h"
+#include "scene/obj_loader.h"
+#include "support/ratchet.h"
+#include "support/run.h"
+#include "util/random.h"
+#include "visibility/visibility.h"
+
+namespace penumbra {
+namespace {
+
+/// A point of the foot strip of a vertical face: the part of the face below
+/// `fraction` of its height, above its lowest edge.
+struct Strip {
+  int polygon = -1;
+  Vec3 a, b;        // the face's bottom edge
+  Vec3 up;          // unit, along the face
+  double height = 0;  // of the strip
+};
+
+/// The foot strips of every vertical polygon that stands on the floor (its
+/// lowest edge at y = 0): 10 % of the face's height.
+std::vector<Strip> foot_strips(const Scene& s, double fraction) {
+  std::vector<Strip> out;
+  for (std::size_t p = 0; p < s.polygons.size(); ++p) {
+    const ScenePolygon& poly = s.polygons[p];
+    if (std::abs(poly.normal.y) > 1e-6 || poly.bounds.lo.y > 1e-9) continue;
+    Strip st{int(p), {}, {}, {0, 1, 0}, fraction * (poly.bounds.hi.y - poly.bounds.lo.y)};
+    for (std::size_t k = 0; k < poly.vertices.size(); ++k) {
+      const Vec3 &x = poly.vertices[k], &y = poly.vertices[(k + 1) % poly.vertices.size()];
+      if (std::abs(x.y) < 1e-9 && std::abs(y.y) < 1e-9) st.a = x, st.b = y;
+    }
+    if (distance(st.a, st.b) > 0) out.push_back(st);
+  }
+  return out;
+}
+
+/// Mean B over the strip: the lit mesh's interpolant and the path tracer's
+/// radiance leaving the same seeded points (B = pi L, by a ray aimed at the
+/// point along the face's normal).
+struct StripMeans {
+  double mesh = 0, traced = 0;
+};
+StripMeans strip_means(const LitScene& lit, const Strip& st, int points) {
+  const Scene& s = lit.scene;
+  const ScenePolygon& poly = s.polygons[std::size_t(st.polygon)];
+  std::vector<int> tris;
+  for (std::size_t t = 0; t < lit.mesh.triangle_count(); ++t)
+    if (lit.mesh.triangle_polygon[t] == st.polygon) tris.push_back(int(t));
+  const MeshLocator locator(lit.mesh, Frame::from_polygon(poly.vertices), tris);
+  const auto bvh = build_scene_visibility(s);
+  const PathTracer tracer(s, *bvh, {});
+  Rng rng(0x57e1 + std::uint64_t(st.polygon));
+  StripMeans m;
+  for (int i = 0; i < points; ++i) {
+    const Vec3 x = st.a + (st.b - st.a) * rng.uniform() + st.up * (st.height * rng.uniform());
+    const MeshLocator::Hit hit = locator.locate(x, HUGE_VAL);
+    for (int k = 0; k < 3; ++k)
+      m.mesh += double(lit.mesh.radiosity[std::size_t(lit.mesh.triangles[std::size_t(hit.triangle)][std::size_t(k)])].r) *
+                hit.l[k];
+    const Ray ray{x + poly.normal * (1e-3 * s.size()), poly.normal * -1.0, 0, HUGE_VAL};
+    m.traced += kPi * tracer.radiance(ray, rng).r;
+  }
+  m.mesh /= points;
+  m.traced /= points;
+  return m;
+}
+
+TEST(ContactLight, FootStripsOfABoxMatchThePathTracer) {
+  MeshCommandOptions o;
+  const LitScene lit = run_mesh_stage(test::source_path("scenes/box_on_floor.obj"), o);
+  const auto strips = foot_strips(lit.scene, 0.1);
+  ASSERT_EQ(strips.size(), 4u) << "the box's four sides stand on the floor";
+  double worst = 0;
+  for (const Strip& st : strips) {
+    const StripMeans m = strip_means(lit, st, 20000);
+    const double e = std::abs(m.mesh - m.traced) / m.traced;
+    std::printf("[ contact  ] side %d: foot strip mean B %.4f, path tracer %.4f (%+.1f %%)\n", st.polygon, m.mesh,
+                m.traced, 100 * (m.mesh / m.traced - 1));
+    worst = std::max(worst, e);
+  }
+  // Measured 0.104 (the shadowed sides, too bright) once contacts were cut,
+  // graded and refined; without that the shadowed sides' feet were 28 % dark.
+  test::ratchet_at_most("worst foot strip, relative to the path tracer", worst, 0.104, 1.2, 0.02);
+}
+
+/// Absorbed power of the default hierarchical solve against the dense
+/// gathering solve on the same mesh.
+double absorbed_ratio(const std::string& scene, double edge_fraction) {
+  MeshCommandOptions o;
+  const Scene s = load_obj(test::source_path(scene));
+  o.max_edge = s.size() * edge_fraction;
+  o.adaptive_passes = 0;
+  const LitScene h = run_mesh_stage(s, o);
+  o.solver.method = SolverMethod::gathering;
+  const LitScene g = run_mesh_stage(s, o);
+  return h.solve.absorbed.mean() / g.solve.absorbed.mean();
+}
+
+TEST(HierarchicalEnergy, AbsorbedMatchesTheDenseGathering) {
+  const double cornell = absorbed_ratio("scenes/cornell_box.obj", 1.0 / 12);
+  const double table = absorbed_ratio("scenes/table_room.obj", 1.0 / 12);
+  test::ratchet_at_most("Cornell box, |hierarchical / gathering - 1| of the absorbed power", std::abs(cornell - 1),
+                        0.0056, 1.25, 0.001);
+  test::ratchet_at_most("table room, |hierarchical / gathering - 1| of the absorbed power", std::abs(table - 1),
+                        0.0057, 1.25, 0.001);
+}
+
+TEST(Render, SamplesPerPixelAreHonouredExactly) {
+  CameraSpec spec;
+  spec.eye = {0, 0, 5};
+  spec.look_at = {0, 0, 0};
+  spec.up = {0, 1, 0};
+  spec.width = 7;
+  spec.height = 5;
+  const PinholeCamera cam(spec, spec.width, spec.height);
+  for (int spp : {1, 3, 5, 16, 17}) {
+    std::atomic<long> rays{0};
+    render_pixels(cam, spp, 1, "test", [&](const Ray&, Rng&) {
+      ++rays;
+      return RgbD(1.0);
+    });
+    EXPECT_EQ(rays.load(), long(spp) * spec.width * spec.height) << spp << " spp";
+  }
+}
+
+TEST(ImageMetric, WorstBlockIsTheBlockThatDiffers) {
+  Image ref(32, 16), img(32, 16);
+  for (int y = 0; y < 16; ++y)
+    for (int x = 0; x < 32; ++x) ref.at(x, y) = img.at(x, y) = Rgb(x < 8 ? 0.0f : 1.0f);
+  for (int y = 8; y < 16; ++y)
+    for (int x = 16; x < 24; ++x) img.at(x, y) = Rgb(1.2f);
+  for (int y = 0; y < 8; ++y)
+    for (int x = 0; x < 8; ++x) img.at(x, y) = Rgb(0.5f);  // dark in the reference: not judged
+  const BlockError w = worst_block_error(img, ref, 8);
+  EXPECT_NEAR(w.relative, 0.2, 1e-6);
+  EXPECT_EQ(w.x, 16);
+  EXPECT_EQ(w.y, 8);
+}
+
+}  // namespace
+}  // namespace penumbra
