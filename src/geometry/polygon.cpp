@@ -105,6 +105,16 @@ double segment_distance(const Vec3& a, const Vec3& b, const Vec3& p) {
   return length(p - (a + ab * t));
 }
 
+bool straddles(std::span<const Vec3> points, const Plane& plane, double tol) {
+  bool front = false, back = false;
+  for (const Vec3& x : points) {
+    const double s = plane.signed_distance(x);
+    front = front || s > tol;
+    back = back || s < -tol;
+  }
+  return front && back;
+}
+
 std::vector<Vec3> clip_polygon(std::span<const Vec3> poly, const Plane& plane, double eps) {
   std::vector<Vec3> out;
   const std::size_t n = poly.size();

@@ -48,6 +48,9 @@ bool point_in_polygon(std::span<const Vec2> poly, const Vec2& p);
 double segment_distance(const Vec2& a, const Vec2& b, const Vec2& p);
 double segment_distance(const Vec3& a, const Vec3& b, const Vec3& p);
 
+/// Whether some of `points` lie beyond `tol` on each side of the plane.
+bool straddles(std::span<const Vec3> points, const Plane& plane, double tol);
+
 /// Keeps the part of a polygon where signed_distance >= 0 (Sutherland–Hodgman
 /// against one plane). Vertices within `eps` of the plane count as on it.
 std::vector<Vec3> clip_polygon(std::span<const Vec3> poly, const Plane& plane, double eps = 0);

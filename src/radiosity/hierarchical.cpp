@@ -145,8 +145,8 @@ struct Context {
   /// Per polygon, the polygons whose planes it must not straddle: those
   /// touching it where it reaches across their plane (contact_polygons).
   std::vector<std::vector<int>> contacts{};
-  /// Per polygon, every polygon in contact with it (either touching the
-  /// other): elements on their planes refine down to contact_edge.
+  /// Per polygon, the other side of each of its contacts (either way round):
+  /// elements on their planes refine down to contact_edge.
   std::vector<std::vector<int>> touching{};
   double contact_edge = 0;
   // Direct-light quadrature: relative and absolute (W/m^2 times area)
@@ -252,23 +252,11 @@ void init_node(Context& c, Node& n) {
   c.nodes.fetch_add(1, std::memory_order_relaxed);
 }
 
-/// Whether the triangle has corners on both sides of the plane, beyond the
-/// scene's length tolerance.
-bool straddles_plane(const Context& c, const Tri& t, const Plane& plane) {
-  bool front = false, back = false;
-  for (const Vec3& x : t) {
-    const double s = plane.signed_distance(x);
-    front = front || s > c.plane_tolerance;
-    back = back || s < -c.plane_tolerance;
-  }
-  return front && back;
-}
-
 /// The first contact plane of n's polygon that n straddles, or null.
 const Plane* straddled_contact(const Context& c, const Node& n) {
   for (int other : c.contacts[std::size_t(n.polygon)]) {
     const Plane& plane = c.scene.polygons[std::size_t(other)].plane;
-    if (straddles_plane(c, n.corner, plane)) return &plane;
+    if (straddles(n.corner, plane, c.plane_tolerance)) return &plane;
   }
   return nullptr;
 }
@@ -348,15 +336,7 @@ double visibility(const Context& c, const Node& p, const Node& q, PairClass cls)
 /// Whether p has corners on both sides of q's plane (beyond the scene's
 /// length tolerance).
 bool straddles(const Context& c, const Node& p, const Node& q) {
-  const Vec3& n = c.normal(q);
-  const double d = dot(n, q.corner[0]);
-  bool front = false, back = false;
-  for (const Vec3& x : p.corner) {
-    const double s = dot(n, x) - d;
-    front = front || s > c.plane_tolerance;
-    back = back || s < -c.plane_tolerance;
-  }
-  return front && back;
+  return straddles(p.corner, Plane::through(q.corner[0], c.normal(q)), c.plane_tolerance);
 }
 
 /// Whether n must split before it exchanges with `other`: it straddles the
@@ -564,16 +544,6 @@ struct Contacts {
   std::vector<std::vector<int>> touching{};  // the two sides of each such contact
 };
 
-/// Whether b has vertices on both sides of a's plane, beyond tol.
-bool reaches_across(const ScenePolygon& b, const ScenePolygon& a, double tol) {
-  bool front = false, back = false;
-  for (const Vec3& x : b.vertices) {
-    front = front || a.plane.signed_distance(x) > tol;
-    back = back || a.plane.signed_distance(x) < -tol;
-  }
-  return front && back;
-}
-
 /// The contacts: a polygon a touching b where b reaches across a's plane (a
 /// box's side standing on a floor, a wall piercing it). Along such a line
 /// the light on b jumps (lit floor, dark footprint), so elements of b are
@@ -587,7 +557,7 @@ Contacts contact_polygons(const Scene& scene, double tol) {
     const ScenePolygon& pb = scene.polygons[b];
     for (std::size_t a = 0; a < n; ++a) {
       const ScenePolygon& pa = scene.polygons[a];
-      if (a != b && pa.bounds.overlaps(pb.bounds, tol) && reaches_across(pb, pa, tol) && touches(pa, pb, tol))
+      if (a != b && pa.bounds.overlaps(pb.bounds, tol) && straddles(pb.vertices, pa.plane, tol) && touches(pa, pb, tol))
         out.cut[b].push_back(int(a));
     }
   });
