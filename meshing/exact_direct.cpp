@@ -7,7 +7,7 @@ namespace penumbra {
 
 DirectOptions exact_direct_options(const Scene& scene, const PairTable& pairs, DirectOptions base) {
   base.partial_factor = [&scene, &pairs](const Vec3& p, const Vec3& n, int light, int receiver) {
-    return visible_light_factor(scene, p, n, light, *pairs.occluders(light, receiver));
+    return visible_light_factor(scene, p, n, light, pairs.occluders_seen_from(light, receiver, p));
   };
   return base;
 }

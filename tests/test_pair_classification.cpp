@@ -8,6 +8,8 @@
 //  - culled: no sampled pair has both ends in front of the other's plane;
 //  - unoccluded: no such segment is blocked by any polygon;
 //  - partial: every polygon blocking such a segment is in the occluder list.
+// The spatial queries under them (BoxTree, the point shaft of exact direct
+// light, the capsule test of element links) against brute-force scans.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -16,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "geometry/box_tree.h"
 #include "visibility/shaft.h"
 #include "support/direct_truth.h"
 #include "support/scene_builder.h"
@@ -129,6 +132,108 @@ TEST(PairClassification, RandomScenesAgreeWithSampledVisibility) {
               << t.pairs[1] << "/" << t.pairs[2] << ", facing segments " << t.facing << ", blocked " << t.blocked
               << "\n";
   }
+}
+
+TEST(BoxTree, CapsuleQueriesFindExactlyTheBoxesABruteForceScanFinds) {
+  Rng rng(0xb0c5);
+  std::vector<Bounds3> boxes(500);
+  for (Bounds3& b : boxes) {
+    const Vec3 c{rng.uniform() * 10, rng.uniform() * 10, rng.uniform() * 10};
+    const Vec3 h{rng.uniform() * 0.5, rng.uniform() * 0.5, rng.uniform() * 0.5};
+    b.extend(c - h);
+    b.extend(c + h);
+  }
+  boxes[7] = {};  // an empty box is never reported
+  const BoxTree tree(boxes);
+  EXPECT_EQ(tree.size(), boxes.size() - 1);
+  std::size_t found = 0;
+  for (int q = 0; q < 200; ++q) {
+    const Vec3 a{rng.uniform() * 10, rng.uniform() * 10, rng.uniform() * 10};
+    const Vec3 d = Vec3{rng.uniform() - 0.5, rng.uniform() - 0.5, rng.uniform() - 0.5} * 6.0;
+    const double r = 0.3 * rng.uniform();
+    std::vector<int> got = tree.collect([&](const Bounds3& b) { return segment_meets_box(a, d, b, r); });
+    std::sort(got.begin(), got.end());
+    std::vector<int> want;
+    for (std::size_t i = 0; i < boxes.size(); ++i)
+      if (!boxes[i].empty() && segment_meets_box(a, d, boxes[i], r)) want.push_back(int(i));
+    ASSERT_EQ(got, want) << "query " << q;
+    found += want.size();
+  }
+  EXPECT_GT(found, 200u);  // not vacuous
+}
+
+/// Every polygon that blocks a sampled segment from a point p of the
+/// receiver to the light is among the occluders seen from p: exact direct
+/// light loses nothing by looking at those alone.
+TEST(PairClassification, OccludersSeenFromAPointKeepEveryBlockerOfItsSegmentsToTheLight) {
+  std::size_t blocked = 0, culled = 0;
+  for (int k = 0; k < 24; ++k) {
+    const Scene scene = random_scene(k, 1.0);
+    const PairTable pairs(scene);
+    const test::BruteOcclusion occ(scene);
+    const double margin = 4 * SceneTolerances::of(scene).length;
+    Rng rng(hash_ids(0x5ee, std::uint64_t(k)));
+    for (int l : scene.lights)
+      for (int r = 0; r < int(scene.polygons.size()); ++r) {
+        if (r == l || pairs(l, r) != PairClass::partial) continue;
+        for (int i = 0; i < 40; ++i) {
+          const Vec3 p = random_point(scene.polygons[std::size_t(r)], rng);
+          const std::vector<int> seen = pairs.occluders_seen_from(l, r, p);
+          culled += pairs.occluders(l, r)->size() - seen.size();
+          for (int j = 0; j < 25; ++j) {
+            // Only segments along which light travels: each end in front of
+            // the other's polygon (beyond the classifier's tolerance band).
+            const Vec3 y = random_point(scene.polygons[std::size_t(l)], rng);
+            if (!(scene.polygons[std::size_t(l)].plane.signed_distance(p) > margin &&
+                  scene.polygons[std::size_t(r)].plane.signed_distance(y) > margin))
+              continue;
+            std::vector<int> hit = occ.blockers(p, y);
+            std::erase_if(hit, [&](int h) { return h == l || h == r; });
+            blocked += !hit.empty();
+            for (int h : hit)
+              ASSERT_TRUE(std::binary_search(seen.begin(), seen.end(), h))
+                  << "scene " << k << ", light " << l << ", receiver " << r << ": polygon " << h
+                  << " blocks a segment from " << p << " but is not among the occluders seen from it";
+          }
+        }
+      }
+  }
+  EXPECT_GT(blocked, 500u);  // not vacuous
+  EXPECT_GT(culled, 100u);   // and the point shaft drops some of the pair's occluders
+  std::cout << "[ figures  ] blocked segments " << blocked << ", pair occluders dropped by point shafts " << culled
+            << "\n";
+}
+
+/// A pair table that classifies the light rows only (as beyond its size):
+/// the capsule test then finds its candidates in the polygon tree, and a
+/// segment it calls clear is blocked by no polygon but its two ends'.
+TEST(PairClassification, CapsuleTestWithoutAnOccluderListMissesNoBlocker) {
+  std::size_t clear = 0, blocked = 0;
+  for (int k = 0; k < 24; ++k) {
+    const Scene scene = random_scene(k, 1.0);
+    const PairTable pairs(scene, 0);
+    const test::BruteOcclusion occ(scene);
+    Rng rng(hash_ids(0xca95, std::uint64_t(k)));
+    const int n = int(scene.polygons.size());
+    for (int s = 0; s < n; ++s)
+      for (int r = 0; r < n; ++r) {
+        if (s == r || std::find(scene.lights.begin(), scene.lights.end(), s) != scene.lights.end()) continue;
+        ASSERT_EQ(pairs.occluders(s, r), nullptr);
+        for (int i = 0; i < 20; ++i) {
+          const Vec3 a = random_point(scene.polygons[std::size_t(r)], rng);
+          const Vec3 b = random_point(scene.polygons[std::size_t(s)], rng);
+          std::vector<int> hit = occ.blockers(a, b);
+          std::erase_if(hit, [&](int h) { return h == s || h == r; });
+          blocked += !hit.empty();
+          if (pairs.capsule_may_block(s, r, a, b, 0)) continue;
+          ++clear;
+          ASSERT_TRUE(hit.empty()) << "scene " << k << ": segment " << a << " - " << b << " called clear, blocked by "
+                                   << hit.front();
+        }
+      }
+  }
+  EXPECT_GT(clear, 500u);  // not vacuous either way
+  EXPECT_GT(blocked, 500u);
 }
 
 }  // namespace

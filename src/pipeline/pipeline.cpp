@@ -56,7 +56,7 @@ void copy_stats(const DiscontinuityMesh& dm, LitScene& lit) {
 /// by more than `tol` of the receiver's brightest vertex gets its centroid
 /// as a new vertex. Returns the number of points added to options.extra_points.
 std::size_t add_adaptive_points(const Scene& s, const Mesh& mesh, const Visibility& vis, const PairTable& pairs,
-                                const DirectOptions& dopt, double tol, MeshingOptions& mopt) {
+                                const DirectOptions& dopt, double tol, DirectCache& cache, MeshingOptions& mopt) {
   const std::size_t n = s.polygons.size();
   // Every receiver some light reaches: shadows need it, and so does the
   // bright patch an unoccluded light makes on a wall close to it.
@@ -66,26 +66,29 @@ std::size_t add_adaptive_points(const Scene& s, const Mesh& mesh, const Visibili
       const PairClass c = pairs(l, int(r));
       lit[r] = lit[r] || c == PairClass::partial || c == PairClass::unoccluded;
     }
-  const auto hv = direct_irradiance(s, mesh, vis, pairs, dopt);
+  const auto hv = direct_irradiance(s, mesh, vis, pairs, dopt, &cache);
   std::vector<double> peak(n, 0.0);
   for (std::size_t v = 0; v < mesh.vertex_count(); ++v)
     peak[std::size_t(mesh.vertex_polygon[v])] = std::max(peak[std::size_t(mesh.vertex_polygon[v])], hv[v].mean());
-  std::vector<std::uint8_t> refine(mesh.triangle_count(), 0);
-  tbb::parallel_for(std::size_t(0), mesh.triangle_count(), [&](std::size_t t) {
+  std::vector<std::size_t> tested;
+  std::vector<DirectQuery> centroids;
+  for (std::size_t t = 0; t < mesh.triangle_count(); ++t) {
     const int p = mesh.triangle_polygon[t];
-    if (!lit[std::size_t(p)] || !(peak[std::size_t(p)] > 0)) return;
-    const auto& f = mesh.triangles[t];
-    const RgbD interp = (hv[std::size_t(f[0])] + hv[std::size_t(f[1])] + hv[std::size_t(f[2])]) / 3.0;
-    const RgbD exact = direct_at(s, mesh.triangle_centroid(t), p, vis, pairs, dopt, t);
-    refine[t] = std::abs(exact.mean() - interp.mean()) > tol * peak[std::size_t(p)];
-  });
+    if (!lit[std::size_t(p)] || !(peak[std::size_t(p)] > 0)) continue;
+    tested.push_back(t);
+    centroids.push_back({mesh.triangle_centroid(t), p, t});
+  }
+  const auto exact = direct_at_all(s, centroids, vis, pairs, dopt, &cache, "adaptive test");
   mopt.extra_points.resize(n);
   std::size_t added = 0;
-  for (std::size_t t = 0; t < mesh.triangle_count(); ++t)  // serial: order independent of threads
-    if (refine[t]) {
-      mopt.extra_points[std::size_t(mesh.triangle_polygon[t])].push_back(mesh.triangle_centroid(t));
-      ++added;
-    }
+  for (std::size_t i = 0; i < tested.size(); ++i) {  // serial: order independent of threads
+    const std::size_t t = tested[i];
+    const auto& f = mesh.triangles[t];
+    const RgbD interp = (hv[std::size_t(f[0])] + hv[std::size_t(f[1])] + hv[std::size_t(f[2])]) / 3.0;
+    if (!(std::abs(exact[i].mean() - interp.mean()) > tol * peak[std::size_t(centroids[i].receiver)])) continue;
+    mopt.extra_points[std::size_t(centroids[i].receiver)].push_back(centroids[i].p);
+    ++added;
+  }
   return added;
 }
 
@@ -100,12 +103,11 @@ void count_umbra_pairs(const Scene& s, const Mesh& mesh, const PairTable& pairs,
   tbb::parallel_for(std::size_t(0), umbra.size(), [&](std::size_t k) {
     const int l = s.lights[k / n], r = int(k % n);
     if (pairs(l, r) != PairClass::partial) return;
-    const std::vector<int>& occluders = *pairs.occluders(l, r);
     const Vec3& nrm = s.polygons[std::size_t(r)].normal;
     bool hidden = !vertices[std::size_t(r)].empty();
     for (std::size_t v : vertices[std::size_t(r)]) {
       const Vec3 p = mesh.positions[v] + mesh.side_of(v) * side;
-      if (visible_light_factor(s, p, nrm, l, occluders).visibility_class != 0) { hidden = false; break; }
+      if (visible_light_factor(s, p, nrm, l, pairs.occluders_seen_from(l, r, p)).visibility_class != 0) { hidden = false; break; }
     }
     umbra[k] = hidden;
   });
@@ -130,6 +132,7 @@ LitScene run_mesh_stage(Scene scene, const MeshCommandOptions& options) {
   const DirectOptions dopt = direct_options(options, s, pairs);
   lit.direct_method = options.direct_method == DirectMethod::exact ? "exact" : "sampled";
 
+  DirectCache cache;  // exact direct light, kept across the adaptive passes
   MeshingOptions mopt;
   mopt.max_edge = options.max_edge > 0 ? options.max_edge : default_max_edge(s);
   lit.max_edge = mopt.max_edge;
@@ -140,7 +143,8 @@ LitScene run_mesh_stage(Scene scene, const MeshCommandOptions& options) {
     const DiscontinuityBoundaries boundaries = trace_boundaries(s, *bvh, pairs, eo);
     DiscontinuityMesh dm = mesh_boundaries(s, boundaries, mopt);
     for (int pass = 0; pass < options.adaptive_passes; ++pass) {
-      const std::size_t added = add_adaptive_points(s, dm.mesh, *bvh, pairs, dopt, options.adaptive_tolerance, mopt);
+      const std::size_t added =
+          add_adaptive_points(s, dm.mesh, *bvh, pairs, dopt, options.adaptive_tolerance, cache, mopt);
       if (added == 0) break;
       lit.adaptive_points += added;
       lit.adaptive_passes_run = pass + 1;
@@ -155,7 +159,7 @@ LitScene run_mesh_stage(Scene scene, const MeshCommandOptions& options) {
   lit.timings.mesh = t.seconds();
 
   t.reset();
-  const auto direct = direct_irradiance(s, lit.mesh, *bvh, pairs, dopt);
+  const auto direct = direct_irradiance(s, lit.mesh, *bvh, pairs, dopt, &cache);
   if (options.direct_method == DirectMethod::exact) count_umbra_pairs(s, lit.mesh, pairs, lit.pairs);
   lit.timings.direct = t.seconds();
 

@@ -66,9 +66,8 @@ Elements make_elements(const Scene& scene, const Mesh& mesh, const std::vector<R
 /// Factor from element i (at its centroid) to element j, visibility included.
 class FactorEvaluator {
  public:
-  FactorEvaluator(const Scene& scene, const Elements& e, const Visibility& vis,
-                  const PairTable& pairs, int samples)
-      : scene_(scene), e_(e), vis_(vis), pairs_(pairs), samples_(std::max(1, samples)) {}
+  FactorEvaluator(const Elements& e, const Visibility& vis, const PairTable& pairs, int samples)
+      : e_(e), vis_(vis), pairs_(pairs), samples_(std::max(1, samples)) {}
 
   double operator()(std::size_t i, std::size_t j) const {
     const int pi = e_.polygon[i], pj = e_.polygon[j];
@@ -78,7 +77,7 @@ class FactorEvaluator {
     const auto& tri = e_.corners[j];
     const double f = point_front_form_factor(e_.centroid[i], e_.normal[i], tri, e_.normal[j]);
     if (f <= 0 || c == PairClass::unoccluded) return f;
-    if (!capsule_may_block(scene_, e_.centroid[i], e_.centroid[j], e_.radius[j], pairs_.occluders(pj, pi)))
+    if (!pairs_.capsule_may_block(pj, pi, e_.centroid[i], e_.centroid[j], e_.radius[j]))
       return f;
     return f * visible_fraction(i, j);
   }
@@ -102,7 +101,6 @@ class FactorEvaluator {
         vis_, [&](Rng&) { return e_.centroid[i]; }, e_.normal[i], stratified, e_.normal[j], samples_, rng);
   }
 
-  const Scene& scene_;
   const Elements& e_;
   const Visibility& vis_;
   const PairTable& pairs_;
@@ -302,7 +300,7 @@ SolveResult solve_dense(const Scene& scene, Mesh& mesh, const Visibility& vis, c
   const Elements e = make_elements(scene, mesh, direct_vertex);
   const std::size_t n = e.size();
   const std::uint64_t rays0 = vis.rays_cast();
-  FactorEvaluator eval(scene, e, vis, pairs, opt.visibility_samples);
+  FactorEvaluator eval(e, vis, pairs, opt.visibility_samples);
   const bool store = opt.bounces != 0 && n * n * sizeof(float) <= opt.max_matrix_bytes;
   const FactorMatrix fm(eval, opt.bounces == 0 ? 0 : n, store);
 

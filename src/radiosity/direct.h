@@ -6,6 +6,8 @@
 
 #include <cstdint>
 #include <functional>
+#include <span>
+#include <unordered_map>
 #include <vector>
 
 #include "geometry/color.h"
@@ -44,11 +46,49 @@ RgbD direct_at(const Scene& scene, const Vec3& p, int receiver, const Visibility
                const PairTable& pairs, const DirectOptions& options, std::uint64_t seed,
                bool* penumbra = nullptr);
 
+/// Exact direct irradiance already computed, by (receiver, point, bit for
+/// bit): the adaptive passes evaluate the light at triangle centroids that
+/// become vertices of the next pass, and most vertices survive a pass where
+/// they are. Used only for exact direct light (the hook set), whose value is
+/// a function of the point alone.
+class DirectCache {
+ public:
+  const RgbD* find(int receiver, const Vec3& p) const;
+  void insert(int receiver, const Vec3& p, const RgbD& h);
+  std::size_t size() const { return map_.size(); }
+
+ private:
+  struct Key {
+    int receiver;
+    Vec3 p;
+    bool operator==(const Key& o) const { return receiver == o.receiver && p.x == o.p.x && p.y == o.p.y && p.z == o.p.z; }
+  };
+  struct Hash {
+    std::size_t operator()(const Key& k) const;
+  };
+  std::unordered_map<Key, RgbD, Hash> map_;
+};
+
+/// One point at which to evaluate direct light.
+struct DirectQuery {
+  Vec3 p;
+  int receiver = -1;
+  std::uint64_t seed = 0;  // sampled mode only
+};
+
+/// direct_at for every query, in parallel, with progress under `stage`;
+/// results found in `cache` (when given and the light is exact) are reused
+/// and new ones added.
+std::vector<RgbD> direct_at_all(const Scene& scene, std::span<const DirectQuery> queries, const Visibility& vis,
+                                const PairTable& pairs, const DirectOptions& options, DirectCache* cache,
+                                const char* stage);
+
 /// Irradiance H (W/m^2) at every mesh vertex from every light: exact analytic
 /// factor for unoccluded pairs, the hook or stratified rays for partial
 /// ones, nothing for culled ones. Vertex copies on D0 edges are evaluated
 /// the scene's side offset inside their own side.
 std::vector<RgbD> direct_irradiance(const Scene& scene, const Mesh& mesh, const Visibility& vis,
-                                    const PairTable& pairs, const DirectOptions& options);
+                                    const PairTable& pairs, const DirectOptions& options,
+                                    DirectCache* cache = nullptr);
 
 }  // namespace penumbra

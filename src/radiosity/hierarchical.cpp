@@ -95,6 +95,12 @@ struct Node {
 
 double mean(const RgbD& c) { return c.mean(); }
 
+Bounds3 bounds_of(const Node& n) {
+  Bounds3 b;
+  for (const Vec3& x : n.corner) b.extend(x);
+  return b;
+}
+
 /// The display mesh's direct irradiance as a field: exact at its vertices,
 /// linear over its triangles (which follow every shadow boundary), found by
 /// the mesh locator of each polygon. Quadrature over hierarchy elements reads
@@ -218,10 +224,17 @@ void integrate_direct(const Context& c, Node& n, const RgbD* known) {
   n.direct = (n.half_direct[0] + n.half_direct[1]) / n.area;
 }
 
-/// Whether the point lies on the plane of a polygon in contact with `polygon`.
+/// Whether the point lies on the plane of a polygon in contact with
+/// `polygon`, within that polygon's bounds: the contact line runs there, and
+/// nowhere else along the plane (a box's side plane crosses the whole floor).
 bool on_contact_plane(const Context& c, int polygon, const Vec3& x) {
-  for (int other : c.touching[std::size_t(polygon)])
-    if (std::abs(c.scene.polygons[std::size_t(other)].plane.signed_distance(x)) <= c.plane_tolerance) return true;
+  for (int other : c.touching[std::size_t(polygon)]) {
+    const ScenePolygon& o = c.scene.polygons[std::size_t(other)];
+    Bounds3 point;
+    point.extend(x);
+    if (o.bounds.overlaps(point, c.plane_tolerance) && std::abs(o.plane.signed_distance(x)) <= c.plane_tolerance)
+      return true;
+  }
   return false;
 }
 
@@ -252,11 +265,14 @@ void init_node(Context& c, Node& n) {
   c.nodes.fetch_add(1, std::memory_order_relaxed);
 }
 
-/// The first contact plane of n's polygon that n straddles, or null.
+/// The first contact plane of n's polygon that n straddles where the
+/// contacting polygon stands (their bounds meet), or null. Away from it the
+/// plane divides nothing: the light on either side is the same.
 const Plane* straddled_contact(const Context& c, const Node& n) {
+  const Bounds3 box = bounds_of(n);
   for (int other : c.contacts[std::size_t(n.polygon)]) {
-    const Plane& plane = c.scene.polygons[std::size_t(other)].plane;
-    if (straddles(n.corner, plane, c.plane_tolerance)) return &plane;
+    const ScenePolygon& o = c.scene.polygons[std::size_t(other)];
+    if (o.bounds.overlaps(box, c.plane_tolerance) && straddles(n.corner, o.plane, c.plane_tolerance)) return &o.plane;
   }
   return nullptr;
 }
@@ -319,8 +335,7 @@ double point_visibility(const Context& c, const Vec3& x, const Vec3& n, const No
 /// centroids.
 bool occludable(const Context& c, const Node& p, const Node& q, PairClass cls) {
   return cls != PairClass::unoccluded &&
-         capsule_may_block(c.scene, p.centroid, q.centroid, p.radius + q.radius,
-                           c.pairs.occluders(q.polygon, p.polygon));
+         c.pairs.capsule_may_block(q.polygon, p.polygon, p.centroid, q.centroid, p.radius + q.radius);
 }
 
 /// Kernel-weighted fraction of rays between random points of p and q that
@@ -347,7 +362,10 @@ bool must_split(const Context& c, const Node& n, const Node& other) {
   if (!straddles(c, n, other)) return false;
   if (n.straddle_splittable) return true;
   const auto& contacts = c.contacts[std::size_t(n.polygon)];
-  return std::find(contacts.begin(), contacts.end(), other.polygon) != contacts.end();
+  if (std::find(contacts.begin(), contacts.end(), other.polygon) == contacts.end()) return false;
+  // Only where the contact is (split cuts by the planes whose polygons'
+  // bounds meet the element's, so it ends).
+  return c.scene.polygons[std::size_t(other.polygon)].bounds.overlaps(bounds_of(n), c.plane_tolerance);
 }
 
 /// HSA91's Refine: link p (receiver) to q (source), or split the element
@@ -550,16 +568,16 @@ struct Contacts {
 /// cut by a's plane (split), and on both sides the indirect light has a
 /// logarithmic profile. A floor meeting a wall at its own edge (a room's
 /// corner) reaches across neither plane: no contact.
-Contacts contact_polygons(const Scene& scene, double tol) {
+Contacts contact_polygons(const Scene& scene, const BoxTree& polygons, double tol) {
   const std::size_t n = scene.polygons.size();
   Contacts out{std::vector<std::vector<int>>(n), std::vector<std::vector<int>>(n)};
   tbb::parallel_for(std::size_t(0), n, [&](std::size_t b) {
     const ScenePolygon& pb = scene.polygons[b];
-    for (std::size_t a = 0; a < n; ++a) {
-      const ScenePolygon& pa = scene.polygons[a];
-      if (a != b && pa.bounds.overlaps(pb.bounds, tol) && straddles(pb.vertices, pa.plane, tol) && touches(pa, pb, tol))
-        out.cut[b].push_back(int(a));
+    for (const int a : polygons.collect([&](const Bounds3& box) { return box.overlaps(pb.bounds, tol); })) {
+      const ScenePolygon& pa = scene.polygons[std::size_t(a)];
+      if (std::size_t(a) != b && straddles(pb.vertices, pa.plane, tol) && touches(pa, pb, tol)) out.cut[b].push_back(a);
     }
+    std::sort(out.cut[b].begin(), out.cut[b].end());
   });
   for (std::size_t b = 0; b < n; ++b)  // serial: the same order at any thread count
     for (int a : out.cut[b]) {
@@ -607,7 +625,7 @@ void set_tolerances(Context& c, double power) {
   c.quadrature_floor = 1e-4 * power / std::max(area, 1e-300);
   c.quadrature_edge = c.min_edge / 8;
   c.plane_tolerance = SceneTolerances::of(c.scene).length;
-  Contacts contacts = contact_polygons(c.scene, SceneTolerances::of(c.scene).coincident);
+  Contacts contacts = contact_polygons(c.scene, c.pairs.polygon_tree(), SceneTolerances::of(c.scene).coincident);
   c.contacts = std::move(contacts.cut);
   c.touching = std::move(contacts.touching);
   // Along contacts, down to the display mesh's finest grading row.
@@ -674,16 +692,21 @@ RgbD gather_source(const Context& c, const Vec3& x, const Vec3& n, const Node& s
   }
   const double f = point_front_form_factor(x, n, source.corner, c.normal(source));
   if (!(f > 0)) return {};
+  // Rays of its own only where the link's elements see each other in part:
+  // where all of the link's rays got through (or none did), no shadow
+  // boundary was found between the two elements, and the point, inside the
+  // receiving element, takes the link's value.
+  const bool partly = l.visibility > 0 && l.visibility < 1;
   const double vis =
-      l.occludable ? point_visibility(c, x, n, source, hash_ids(id, source.key, 0x7e47)) : l.visibility;
+      l.occludable && partly ? point_visibility(c, x, n, source, hash_ids(id, source.key, 0x7e47)) : l.visibility;
   return source.reflected * (f * vis);
 }
 
 /// Indirect irradiance at the point x of polygon p, from the links of the
-/// leaf holding it and of its ancestors, with exact point factors. Where
-/// something may block a link, the point casts its own rays (seeded by `id`
-/// and the source): the element-to-element fraction would carry the shadow
-/// of the part of a leaf under a box to the point beside it.
+/// leaf holding it and of its ancestors, with exact point factors. Where a
+/// link is partly blocked, the point casts its own rays (seeded by `id` and
+/// the source): the element-to-element fraction would carry the shadow of
+/// the part of a leaf under a box to the point beside it.
 RgbD gather_point(const Context& c, const Hierarchy& h, int p, Vec3 x, std::uint64_t id) {
   const Vec3& nrm = c.scene.polygons[std::size_t(p)].normal;
   const Node* leaf = locate(h, p, x, nrm);

@@ -68,7 +68,15 @@ bool pair_faces_away(const Scene& scene, int source, int receiver, double tol) {
   return all_behind(r, s.plane) || all_behind(s, r.plane);
 }
 
-PairClass classify_pair(const Scene& scene, int source, int receiver, std::vector<int>* occluders) {
+BoxTree polygon_box_tree(const Scene& scene) {
+  std::vector<Bounds3> boxes;
+  boxes.reserve(scene.polygons.size());
+  for (const ScenePolygon& p : scene.polygons) boxes.push_back(p.bounds);
+  return BoxTree(boxes);
+}
+
+PairClass classify_pair(const Scene& scene, const BoxTree& polygons, int source, int receiver,
+                        std::vector<int>* occluders) {
   const double tol = SceneTolerances::of(scene).length;
   if (pair_faces_away(scene, source, receiver, tol)) return PairClass::culled;
   const auto& s = scene.polygons[std::size_t(source)];
@@ -82,19 +90,27 @@ PairClass classify_pair(const Scene& scene, int source, int receiver, std::vecto
   shaft.planes.push_back(s.plane);  // blockers must reach in front of both planes
   shaft.planes.push_back(r.plane);
   bool any = false;
-  for (std::size_t o = 0; o < scene.polygons.size(); ++o) {
-    if (int(o) == source || int(o) == receiver) continue;
-    const auto& op = scene.polygons[o];
-    if (shaft.excludes(op.bounds, tol) || shaft.excludes(op.vertices, tol)) continue;
-    any = true;
-    if (!occluders) break;
-    occluders->push_back(int(o));
-  }
+  polygons.query([&](const Bounds3& b) { return !shaft.excludes(b, tol); },
+                 [&](int o) {
+                   if (o == source || o == receiver || shaft.excludes(scene.polygons[std::size_t(o)].vertices, tol))
+                     return true;
+                   any = true;
+                   if (occluders) occluders->push_back(o);
+                   return occluders != nullptr;  // the first one settles the class
+                 });
+  if (occluders) std::sort(occluders->begin(), occluders->end());
   return any ? PairClass::partial : PairClass::unoccluded;
 }
 
+PairClass classify_pair(const Scene& scene, int source, int receiver, std::vector<int>* occluders) {
+  return classify_pair(scene, polygon_box_tree(scene), source, receiver, occluders);
+}
+
 PairTable::PairTable(const Scene& scene, std::size_t max_polygons)
-    : scene_(&scene), n_(scene.polygons.size()), full_(scene.polygons.size() <= max_polygons) {
+    : scene_(&scene),
+      tree_(polygon_box_tree(scene)),
+      n_(scene.polygons.size()),
+      full_(scene.polygons.size() <= max_polygons) {
   light_row_.assign(n_, -1);
   std::vector<int> sources;
   if (full_) {
@@ -107,7 +123,7 @@ PairTable::PairTable(const Scene& scene, std::size_t max_polygons)
   occluders_.resize(sources.size() * n_);
   tbb::parallel_for(std::size_t(0), sources.size(), [&](std::size_t k) {
     for (std::size_t r = 0; r < n_; ++r)
-      table_[k * n_ + r] = classify_pair(scene, sources[k], int(r), &occluders_[k * n_ + r]);
+      table_[k * n_ + r] = classify_pair(scene, tree_, sources[k], int(r), &occluders_[k * n_ + r]);
   });
 }
 
@@ -124,35 +140,39 @@ const std::vector<int>* PairTable::occluders(int source, int receiver) const {
   return &occluders_[std::size_t(row) * n_ + std::size_t(receiver)];
 }
 
-namespace {
-
-/// Does the segment a + t d, t in [0, 1], meet the box grown by r (slab test)?
-bool segment_meets_box(const Vec3& a, const Vec3& d, const Bounds3& box, double r) {
-  double t0 = 0, t1 = 1;
-  for (int k = 0; k < 3; ++k) {
-    const double lo = box.lo[k] - r, hi = box.hi[k] + r;
-    if (d[k] == 0) {
-      if (a[k] < lo || a[k] > hi) return false;
-      continue;
-    }
-    double u = (lo - a[k]) / d[k], v = (hi - a[k]) / d[k];
-    if (u > v) std::swap(u, v);
-    t0 = std::max(t0, u);
-    t1 = std::min(t1, v);
-    if (t0 > t1) return false;
+bool PairTable::capsule_may_block(int source, int receiver, const Vec3& a, const Vec3& b, double radius) const {
+  const Vec3 d = b - a;
+  const auto* occluders = this->occluders(source, receiver);
+  if (occluders) {
+    for (int o : *occluders)
+      if (segment_meets_box(a, d, scene_->polygons[std::size_t(o)].bounds, radius)) return true;
+    return false;
   }
-  return true;
+  bool any = false;
+  tree_.query([&](const Bounds3& box) { return segment_meets_box(a, d, box, radius); },
+              [&](int o) {
+                any = o != source && o != receiver;
+                return !any;
+              });
+  return any;
 }
 
-}  // namespace
-
-bool capsule_may_block(const Scene& scene, const Vec3& a, const Vec3& b, double radius,
-                       const std::vector<int>* occluders) {
-  if (!occluders) return true;
-  const Vec3 d = b - a;
-  for (int o : *occluders)
-    if (segment_meets_box(a, d, scene.polygons[std::size_t(o)].bounds, radius)) return true;
-  return false;
+std::vector<int> PairTable::occluders_seen_from(int light, int receiver, const Vec3& p) const {
+  const std::vector<int>* listed = occluders(light, receiver);
+  if (!listed || listed->empty()) return {};
+  const double tol = SceneTolerances::of(*scene_).length;
+  const auto& lv = scene_->polygons[std::size_t(light)].vertices;
+  std::vector<Vec3> hull(lv.begin(), lv.end());
+  hull.push_back(p);
+  const Shaft shaft = make_shaft(hull, {}, tol);
+  std::vector<int> out;
+  auto seen = [&](int o) {
+    if (std::binary_search(listed->begin(), listed->end(), o)) out.push_back(o);
+    return true;
+  };
+  tree_.query([&](const Bounds3& box) { return !shaft.excludes(box, tol); }, seen);
+  std::sort(out.begin(), out.end());
+  return out;
 }
 
 PairTable::Counts PairTable::light_pair_counts() const {

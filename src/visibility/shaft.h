@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "geometry/box_tree.h"
 #include "geometry/polygon.h"
 
 namespace penumbra {
@@ -38,18 +39,17 @@ Shaft make_shaft(std::span<const Vec3> a, std::span<const Vec3> b, double tol);
 /// front side only), within `tol`.
 bool pair_faces_away(const Scene& scene, int source, int receiver, double tol);
 
-/// Classifies one (source, receiver) polygon pair. Fills `occluders` (when
-/// given) with the polygons that may block it.
-PairClass classify_pair(const Scene& scene, int source, int receiver,
-                        std::vector<int>* occluders = nullptr);
+/// The scene's polygons' bounding boxes in a BoxTree (item = polygon index).
+BoxTree polygon_box_tree(const Scene& scene);
 
-/// Element-level culling inside a pair that may be occluded: every segment
-/// from a point within r_a of `a` to a point within r_b of `b` stays inside
-/// the capsule of radius `radius` = r_a + r_b around the segment ab, so an
-/// occluder whose bounding box, grown by that radius, misses the segment
-/// cannot block any of them. Null `occluders`: anything may block.
-bool capsule_may_block(const Scene& scene, const Vec3& a, const Vec3& b, double radius,
-                       const std::vector<int>* occluders);
+/// Classifies one (source, receiver) polygon pair. Fills `occluders` (when
+/// given) with the polygons that may block it, in increasing order; the
+/// candidates come from `polygons` (polygon_box_tree of the scene), so the
+/// cost grows with the polygons near the shaft, not with the scene.
+PairClass classify_pair(const Scene& scene, const BoxTree& polygons, int source, int receiver,
+                        std::vector<int>* occluders = nullptr);
+/// The same with a tree built for the call (for one-off questions).
+PairClass classify_pair(const Scene& scene, int source, int receiver, std::vector<int>* occluders = nullptr);
 
 /// Classes of every polygon pair, computed once; source-major.
 class PairTable {
@@ -71,8 +71,27 @@ class PairTable {
   /// Counts over the (light, receiver) pairs, as the report wants them.
   Counts light_pair_counts() const;
 
+  /// Element-level culling inside a pair that may be occluded: every segment
+  /// from a point within r_a of `a` (on the receiver) to a point within r_b
+  /// of `b` (on the source) stays inside the capsule of radius `radius` =
+  /// r_a + r_b around the segment ab, so a polygon whose bounding box, grown
+  /// by that radius, misses the segment cannot block any of them. The
+  /// candidates are the pair's occluders where known, else every polygon but
+  /// the two (found in the polygon tree).
+  bool capsule_may_block(int source, int receiver, const Vec3& a, const Vec3& b, double radius) const;
+
+  /// The occluders of the partial pair (light, receiver) that may block some
+  /// segment from p to the light: those meeting the convex hull of p and the
+  /// light (Haines & Wallace's shaft, from a point), in increasing order.
+  /// Exact direct light at p needs no others.
+  std::vector<int> occluders_seen_from(int light, int receiver, const Vec3& p) const;
+
+  /// The polygons' bounding-box tree the table was built with.
+  const BoxTree& polygon_tree() const { return tree_; }
+
  private:
   const Scene* scene_;
+  BoxTree tree_;
   std::size_t n_;
   bool full_;
   std::vector<PairClass> table_;  // n*n when full_, else lights x n
