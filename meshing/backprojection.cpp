@@ -250,31 +250,6 @@ bool convex_ccw(const std::vector<Vec2>& light2) {
          CGAL::orientation_2(pts.begin(), pts.end(), traits) == CGAL::COUNTERCLOCKWISE;
 }
 
-/// Keeps the part of a convex loop left of the line a -> b (or on it), with
-/// exact constructions.
-ExactLoop clip_exact(const ExactLoop& loop, const Ek::Point_2& a, const Ek::Point_2& b) {
-  ExactLoop out;
-  for (std::size_t i = 0, k = loop.size(); i < k; ++i) {
-    const Ek::Point_2 &s = loop[i], &e = loop[(i + 1) % k];
-    const CGAL::Orientation os = CGAL::orientation(a, b, s), oe = CGAL::orientation(a, b, e);
-    if (os != CGAL::RIGHT_TURN) out.push_back(s);
-    if (os == CGAL::COLLINEAR || oe == CGAL::COLLINEAR || os == oe) continue;
-    const Ek::FT fs = CGAL::area(a, b, s), fe = CGAL::area(a, b, e);
-    const Ek::FT t = fs / (fs - fe);
-    out.emplace_back(s.x() + t * (e.x() - s.x()), s.y() + t * (e.y() - s.y()));
-  }
-  return out;
-}
-
-/// The part of a convex counter-clockwise light inside one convex piece.
-ExactLoop intersect_convex(const ExactLoop& light, const Piece& piece) {
-  ExactLoop loop = light;
-  const auto& h = piece.hull;
-  for (std::size_t i = 0, k = h.size(); i < k && loop.size() >= 3; ++i)
-    loop = clip_exact(loop, {h[i].x(), h[i].y()}, {h[(i + 1) % k].x(), h[(i + 1) % k].y()});
-  return loop;
-}
-
 /// What the factor of a region on the light's plane needs.
 struct Evaluator {
   const Frame& frame;
@@ -288,6 +263,9 @@ struct Evaluator {
   double to_world(It begin, It end, std::vector<Vec3>& out) const {
     std::vector<Vec2> q;
     for (It v = begin; v != end; ++v) q.push_back({CGAL::to_double(v->x()), CGAL::to_double(v->y())});
+    return to_world(q, out);
+  }
+  double to_world(const std::vector<Vec2>& q, std::vector<Vec3>& out) const {
     out.clear();
     for (const Vec2& x : q) out.push_back(frame.to_world(x));
     return std::abs(signed_area(q));
@@ -355,35 +333,84 @@ VisibleLight subtract(const std::vector<ExactPolygon>& blockers, const std::vect
   return ev.result(area, factor);
 }
 
-/// A convex light: each piece is first cut to the light exactly (convex
-/// clipping, no arrangement). Pieces that miss drop out; a single one left
-/// gives the visible factor as the light's minus the cut's. Two or more go to
-/// the Boolean union as they are: their edges, unlike the cuts', do not run
-/// along the light's, which keeps the arrangement free of the overlapping
-/// edges that defeat CGAL's floating-point filters.
+/// Keeps the part of a convex loop left of the line a -> b (Sutherland &
+/// Hodgman 1974, in double: the loops are convex, so a crossing rounds by
+/// an ulp and nothing flips).
+std::vector<Vec2> clip_left(const std::vector<Vec2>& loop, const Vec2& a, const Vec2& b) {
+  std::vector<Vec2> out;
+  out.reserve(loop.size() + 1);
+  const Vec2 d = b - a;
+  auto side = [&](const Vec2& q) { return d.x * (q.y - a.y) - d.y * (q.x - a.x); };
+  for (std::size_t i = 0, k = loop.size(); i < k; ++i) {
+    const Vec2 &s = loop[i], &e = loop[(i + 1) % k];
+    const double fs = side(s), fe = side(e);
+    if (fs >= 0) out.push_back(s);
+    if ((fs >= 0) != (fe >= 0)) out.push_back(s + (e - s) * (fs / (fs - fe)));
+  }
+  return out;
+}
+
+/// The part of a convex counter-clockwise loop inside a convex piece.
+std::vector<Vec2> intersect_convex(std::vector<Vec2> loop, const std::vector<Vec2>& piece) {
+  for (std::size_t i = 0, k = piece.size(); i < k && loop.size() >= 3; ++i)
+    loop = clip_left(loop, piece[i], piece[(i + 1) % k]);
+  return loop;
+}
+
+/// Area and factor of the union of convex regions on the light's plane.
+struct UnionMeasure {
+  double area = 0, factor = 0;
+  std::size_t terms = 0;
+};
+
+/// Inclusion–exclusion over the intersections of the cuts (the pieces'
+/// parts on the light), depth first: the factor is additive over regions,
+/// so the union's is the alternating sum of its intersections' factors, and
+/// a branch ends where an intersection has no area (its supersets have
+/// none either). Returns false when more than `budget` terms are needed.
+bool add_intersections(const std::vector<std::vector<Vec2>>& cuts, std::size_t next, const std::vector<Vec2>& region,
+                       double sign, const Evaluator& ev, std::size_t budget, UnionMeasure& u) {
+  std::vector<Vec3> loop;
+  for (std::size_t j = next; j < cuts.size(); ++j) {
+    const std::vector<Vec2> r = intersect_convex(region, cuts[j]);
+    if (r.size() < 3 || std::abs(signed_area(r)) <= ev.area_tol) continue;
+    if (++u.terms > budget) return false;
+    u.area -= sign * ev.to_world(r, loop);
+    u.factor -= sign * ev.factor(loop);
+    if (!add_intersections(cuts, j + 1, r, -sign, ev, budget, u)) return false;
+  }
+  return true;
+}
+
+/// A convex light: each piece is first cut to the light (convex clipping),
+/// pieces that miss drop out, and the union of the cuts is measured by
+/// inclusion–exclusion in double. A union that needs more than a few
+/// thousand intersection terms (many pieces over one another) goes to the
+/// exact Boolean operations instead.
 VisibleLight subtract_from_convex(const std::vector<Piece>& pieces, const std::vector<Vec2>& light2,
                                   const Evaluator& ev) {
-  const ExactLoop light = exact_light(light2);
+  constexpr std::size_t kBudget = 4096;
+  std::vector<std::vector<Vec2>> cuts;
   std::vector<const Piece*> hit;
-  ExactLoop first_cut;
-  double first_area = 0;
+  UnionMeasure u;
   std::vector<Vec3> loop;
   for (const Piece& piece : pieces) {
-    ExactLoop cut = intersect_convex(light, piece);
-    if (cut.size() < 3) continue;
-    const double area = ev.to_world(cut.begin(), cut.end(), loop);
-    if (area <= ev.area_tol) continue;
-    if (hit.empty()) {
-      first_cut = std::move(cut);
-      first_area = area;
-    }
+    std::vector<Vec2> hull;
+    for (const auto& q : piece.hull) hull.push_back({q.x(), q.y()});
+    std::vector<Vec2> cut = intersect_convex(light2, hull);
+    if (cut.size() < 3 || std::abs(signed_area(cut)) <= ev.area_tol) continue;
     hit.push_back(&piece);
+    cuts.push_back(std::move(cut));
   }
   if (hit.empty()) return {ev.unoccluded, 2};
-  if (hit.size() == 1) {
-    ev.to_world(first_cut.begin(), first_cut.end(), loop);
-    return ev.result(ev.light_area - first_area, ev.unoccluded - ev.factor(loop));
+  bool within = true;
+  for (std::size_t i = 0; i < cuts.size() && within; ++i) {
+    ++u.terms;
+    u.area += ev.to_world(cuts[i], loop);
+    u.factor += ev.factor(loop);
+    within = add_intersections(cuts, i + 1, cuts[i], 1.0, ev, kBudget, u);
   }
+  if (within) return ev.result(ev.light_area - u.area, ev.unoccluded - u.factor);
   std::vector<ExactPolygon> blockers;
   for (const Piece* piece : hit) blockers.push_back(exact_polygon(*piece));
   return subtract(blockers, light2, ev);
