@@ -241,13 +241,27 @@ class Builder {
       const Vertex a = loop[i], b = loop[(i + 1) % loop.size()];
       if (a != b) kind_[cdt_.insert_constraint(a, b)] = kBoundary;
     }
-    for (const Vec3& p : in_.interior_points) insert_point(p, -1);
+    for (const Vec3& p : in_.interior_points)
+      if (admissible(p)) insert_point(p, -1);
     for (const KindedSegment& s : in_.constraints) {
       const Vec3 a = snap(s.a), b = snap(s.b);
       if (!is_finite(a) || !is_finite(b) || distance(a, b) <= in_.snap_tolerance) continue;
       const Vertex va = insert_point(a, -1), vb = insert_point(b, -1);
       if (va != vb) kind_[cdt_.insert_constraint(va, vb)] = s.kind;
     }
+  }
+
+  /// An extra point enters the triangulation only when it is finite and
+  /// lies inside the polygon, farther than the snap tolerance from its
+  /// boundary: CGAL's predicates abort on a non-finite coordinate, and a
+  /// point outside (or a hair inside) would only make slivers.
+  bool admissible(const Vec3& p) const {
+    if (!is_finite(p)) return false;
+    const Vec2 q = in_.frame.to_local(p);
+    if (!std::isfinite(q.x) || !std::isfinite(q.y) || !point_in_polygon(loop_, q)) return false;
+    for (std::size_t i = 0, k = loop_.size(); i < k; ++i)
+      if (segment_distance(loop_[i], loop_[(i + 1) % k], q) <= in_.snap_tolerance) return false;
+    return true;
   }
 
   bool on_constraint(Vertex v) const {

@@ -34,6 +34,8 @@ struct MeshingOptions {
   /// (an occluder standing on the receiver), at max_edge / 2^k for k = 1 ..
   /// contact_grading, on both polygons. 0: none.
   int contact_grading = 3;
+  /// The name under which triangulation reports its progress.
+  std::string stage = "triangulate";
 };
 
 /// The max_edge used when none is given: 1/24 of the scene's size.

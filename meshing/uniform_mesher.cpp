@@ -86,7 +86,7 @@ Mesh mesh_polygons(const Scene& scene, ConformingBoundary& cb,
   std::vector<int> todo(n);
   for (std::size_t p = 0; p < n; ++p) todo[p] = int(p);
   int rounds = 0;
-  Progress progress("triangulate", n);
+  Progress progress(opt.stage, n);
   while (!todo.empty()) {
     const bool refine = ++rounds <= opt.refining_rounds;
     if (rounds > opt.refining_rounds + 2)  // a round without refinement adds no point

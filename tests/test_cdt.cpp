@@ -2,6 +2,8 @@
 // their kinds through refinement, and D0 edges split the vertices on them.
 #include <gtest/gtest.h>
 
+#include <limits>
+
 #include "meshing/cdt.h"
 #include "support/mesh_checks.h"
 
@@ -33,6 +35,23 @@ TEST(Cdt, CrossingConstraintsAndBoundaryEnds) {
   const auto out = triangulate_constrained(square_with(
       {{{0, 0.5, 0}, {1, 0.5, 0}, 1}, {{0.5, 0.1, 0}, {0.5, 0.9, 0}, 2}}, 0.2));
   EXPECT_NEAR(test::triangulated_area(out), 1.0, 1e-12);
+}
+
+TEST(Cdt, ExtraPointsThatAreNotFiniteOrNotInsideAreLeftOut) {
+  // What reaches CGAL must be finite (its predicates abort on NaN) and inside
+  // the polygon; the rest of the input still meshes exactly.
+  PolygonCdtInput in = square_with({{{0.2, 0.3, 0}, {0.8, 0.6, 0}, 1}}, 0.2);
+  const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
+  in.interior_points = {{nan, 0.5, 0}, {0.5, inf, 0}, {1.5, 0.5, 0}, {0.5, -1e-12, 0}, {0.5, 1e-12, 0}, {0.3, 0.7, 0}};
+  const auto out = triangulate_constrained(in);
+  EXPECT_NEAR(test::triangulated_area(out), 1.0, 1e-12);
+  bool kept = false;
+  for (const Vec3& p : out.positions) {
+    ASSERT_TRUE(is_finite(p));
+    EXPECT_TRUE(p.x >= 0 && p.x <= 1 && p.y >= 0 && p.y <= 1) << p;
+    kept = kept || p == Vec3{0.3, 0.7, 0};
+  }
+  EXPECT_TRUE(kept) << "the one admissible extra point is a vertex";
 }
 
 TEST(Cdt, D0EdgeDuplicatesItsVertices) {

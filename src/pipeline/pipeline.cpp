@@ -56,7 +56,8 @@ void copy_stats(const DiscontinuityMesh& dm, LitScene& lit) {
 /// by more than `tol` of the receiver's brightest vertex gets its centroid
 /// as a new vertex. Returns the number of points added to options.extra_points.
 std::size_t add_adaptive_points(const Scene& s, const Mesh& mesh, const Visibility& vis, const PairTable& pairs,
-                                const DirectOptions& dopt, double tol, DirectCache& cache, MeshingOptions& mopt) {
+                                const DirectOptions& dopt, double tol, DirectCache& cache, MeshingOptions& mopt,
+                                int pass) {
   const std::size_t n = s.polygons.size();
   // Every receiver some light reaches: shadows need it, and so does the
   // bright patch an unoccluded light makes on a wall close to it.
@@ -66,7 +67,8 @@ std::size_t add_adaptive_points(const Scene& s, const Mesh& mesh, const Visibili
       const PairClass c = pairs(l, int(r));
       lit[r] = lit[r] || c == PairClass::partial || c == PairClass::unoccluded;
     }
-  const auto hv = direct_irradiance(s, mesh, vis, pairs, dopt, &cache);
+  const std::string vertices = fmt::format("direct light (pass {})", pass);
+  const auto hv = direct_irradiance(s, mesh, vis, pairs, dopt, &cache, vertices.c_str());
   std::vector<double> peak(n, 0.0);
   for (std::size_t v = 0; v < mesh.vertex_count(); ++v)
     peak[std::size_t(mesh.vertex_polygon[v])] = std::max(peak[std::size_t(mesh.vertex_polygon[v])], hv[v].mean());
@@ -78,7 +80,8 @@ std::size_t add_adaptive_points(const Scene& s, const Mesh& mesh, const Visibili
     tested.push_back(t);
     centroids.push_back({mesh.triangle_centroid(t), p, t});
   }
-  const auto exact = direct_at_all(s, centroids, vis, pairs, dopt, &cache, "adaptive test");
+  const std::string test = fmt::format("adaptive test (pass {})", pass);
+  const auto exact = direct_at_all(s, centroids, vis, pairs, dopt, &cache, test.c_str());
   mopt.extra_points.resize(n);
   std::size_t added = 0;
   for (std::size_t i = 0; i < tested.size(); ++i) {  // serial: order independent of threads
@@ -141,13 +144,17 @@ LitScene run_mesh_stage(Scene scene, const MeshCommandOptions& options) {
     EventOptions eo;
     eo.trim = options.trim_events;
     const DiscontinuityBoundaries boundaries = trace_boundaries(s, *bvh, pairs, eo);
+    if (options.adaptive_passes > 0) mopt.stage = "triangulate (pass 1)";
     DiscontinuityMesh dm = mesh_boundaries(s, boundaries, mopt);
     for (int pass = 0; pass < options.adaptive_passes; ++pass) {
       const std::size_t added =
-          add_adaptive_points(s, dm.mesh, *bvh, pairs, dopt, options.adaptive_tolerance, cache, mopt);
+          add_adaptive_points(s, dm.mesh, *bvh, pairs, dopt, options.adaptive_tolerance, cache, mopt, pass + 1);
+      log_info("adaptive pass {} of {}: {} points added where interpolation misses the exact light", pass + 1,
+               options.adaptive_passes, added);
       if (added == 0) break;
       lit.adaptive_points += added;
       lit.adaptive_passes_run = pass + 1;
+      mopt.stage = fmt::format("triangulate (pass {})", pass + 2);
       dm = mesh_boundaries(s, boundaries, mopt);
     }
     copy_stats(dm, lit);
@@ -159,7 +166,7 @@ LitScene run_mesh_stage(Scene scene, const MeshCommandOptions& options) {
   lit.timings.mesh = t.seconds();
 
   t.reset();
-  const auto direct = direct_irradiance(s, lit.mesh, *bvh, pairs, dopt, &cache);
+  const auto direct = direct_irradiance(s, lit.mesh, *bvh, pairs, dopt, &cache, "direct light (final mesh)");
   if (options.direct_method == DirectMethod::exact) count_umbra_pairs(s, lit.mesh, pairs, lit.pairs);
   lit.timings.direct = t.seconds();
 

@@ -70,12 +70,13 @@ std::vector<RgbD> direct_at_all(const Scene& scene, std::span<const DirectQuery>
 }
 
 std::vector<RgbD> direct_irradiance(const Scene& scene, const Mesh& mesh, const Visibility& vis,
-                                    const PairTable& pairs, const DirectOptions& options, DirectCache* cache) {
+                                    const PairTable& pairs, const DirectOptions& options, DirectCache* cache,
+                                    const char* stage) {
   const double side = SceneTolerances::of(scene).side_offset;
   std::vector<DirectQuery> queries(mesh.vertex_count());
   for (std::size_t v = 0; v < mesh.vertex_count(); ++v)  // a D0 vertex copy: a hair inside its own side
     queries[v] = {mesh.positions[v] + mesh.side_of(v) * side, mesh.vertex_polygon[v], v};
-  return direct_at_all(scene, queries, vis, pairs, options, cache, "direct light");
+  return direct_at_all(scene, queries, vis, pairs, options, cache, stage);
 }
 
 }  // namespace penumbra

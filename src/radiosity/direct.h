@@ -89,6 +89,6 @@ std::vector<RgbD> direct_at_all(const Scene& scene, std::span<const DirectQuery>
 /// the scene's side offset inside their own side.
 std::vector<RgbD> direct_irradiance(const Scene& scene, const Mesh& mesh, const Visibility& vis,
                                     const PairTable& pairs, const DirectOptions& options,
-                                    DirectCache* cache = nullptr);
+                                    DirectCache* cache = nullptr, const char* stage = "direct light");
 
 }  // namespace penumbra

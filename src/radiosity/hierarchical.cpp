@@ -462,7 +462,8 @@ struct Hierarchy {
 /// leaf's own centroid. Pushing an ancestor's irradiance down instead, as
 /// HSA91 do, mixes factors from different points, which need not close: a
 /// furnace then gains 1.6e-3 over five bounces.
-void flatten(const Context& c, Hierarchy& h) {
+void flatten(const Context& c, Hierarchy& h, int round) {
+  Progress progress(fmt::format("hierarchical leaf links (round {})", round + 1), h.leaves.size());
   tbb::parallel_for(std::size_t(0), h.leaves.size(), [&](std::size_t i) {
     Node& leaf = *h.leaves[i];
     leaf.flat.clear();
@@ -473,7 +474,9 @@ void flatten(const Context& c, Hierarchy& h) {
                                                               c.normal(*l.source));
         if (f > 0 && l.visibility > 0) leaf.flat.push_back({l.source, f, l.visibility, l.occludable});
       }
+    progress.advance();
   });
+  progress.done();
 }
 
 /// Every leaf's irradiance from its links: H_indirect, and next R.
@@ -653,7 +656,7 @@ void link(Context& c, Hierarchy& h, int round) {
   });
   progress.done();
   h.collect();
-  flatten(c, h);
+  flatten(c, h, round);
   if (log_level() >= LogLevel::debug) {
     std::size_t flat = 0;
     for (Node* n : h.leaves) flat += n->flat.size();
@@ -789,7 +792,11 @@ SolveResult solve_hierarchical(const Scene& scene, Mesh& mesh, const Visibility&
   const int rounds = opt.bounces == 0 ? 0 : std::max(1, opt.refine_rounds);
   for (int round = 0; round < rounds; ++round) {
     link(c, h, round);
-    out.iterations += sweep(h, opt.bounces, opt.tolerance * std::max(power, 1e-300), residual);
+    Timer t;
+    const int sweeps = sweep(h, opt.bounces, opt.tolerance * std::max(power, 1e-300), residual);
+    out.iterations += sweeps;
+    log_info("hierarchical round {} of {}: {} leaves, {} sweeps in {:.2f} s, change {:.3g} of the emitted power",
+             round + 1, rounds, h.leaves.size(), sweeps, t.seconds(), power > 0 ? residual / power : 0.0);
   }
   out.residual = power > 0 && rounds > 0 ? residual / power : 0.0;
 

@@ -58,8 +58,14 @@ void Progress::draw(bool) {
   // A terminal gets the percentage redrawn in place; a log file one line per 25 %.
   const int quarter = int(pct / 25);
   if (!tty && quarter <= last_quarter_.exchange(quarter)) return;
+  // The time left at the rate so far, once there is a rate to go by.
+  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  const std::uint64_t n = count_.load();
+  char eta[48] = "";
+  if (n > 0 && n < total_ && elapsed >= 1.0)
+    std::snprintf(eta, sizeof eta, "  %.0f s left", elapsed * double(total_ - n) / double(n));
   std::lock_guard out(g_stderr_mutex);
-  std::fprintf(stderr, tty ? "\r%-18s %5.1f%%" : "%-18s %5.1f%%\n", stage_.c_str(), pct);
+  std::fprintf(stderr, tty ? "\r%-18s %5.1f%%%s   " : "%-18s %5.1f%%%s\n", stage_.c_str(), pct, eta);
   std::fflush(stderr);
 }
 
