@@ -3,12 +3,15 @@
 // energy balance, bounce counting, and agreement of the solvers.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdio>
 #include <ostream>
 
 #include <tbb/global_control.h>
 
 #include "pipeline/pipeline.h"
 #include "scene/obj_loader.h"
+#include "support/ratchet.h"
 #include "support/run.h"
 #include "support/scene_builder.h"
 
@@ -250,6 +253,59 @@ TEST(Pairs, WhollyShadowedReceiverIsCountedAsUmbra) {
     if (lit.mesh.vertex_polygon[v] == 0) {
       EXPECT_EQ(lit.mesh.radiosity[v].g, 0.0f);
     }
+}
+
+/// A closed 10 x 4 x 10 room (inward walls) with a light under its ceiling
+/// and a grid of n x n boxes floating at mid-height (no contacts).
+Scene room_of_boxes(int n) {
+  SceneBuilder sb;
+  const int white = sb.material("white", {0.6f, 0.6f, 0.6f});
+  const int lamp = sb.material("lamp", {0, 0, 0}, {8, 8, 8});
+  sb.box({-5, 0, -5}, {5, 4, 5}, white, /*inward=*/true);
+  sb.polygon(test::horizontal(-1, 1, -1, 1, 3.99, false), lamp);
+  const double cell = 8.0 / n;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      const double x = -4 + (i + 0.5) * cell, z = -4 + (j + 0.5) * cell, h = 0.2 * cell;
+      sb.box({x - h, 1.0 + 0.1 * ((i + j) % 3), z - h}, {x + h, 1.6 + 0.1 * ((i * j) % 3), z + h}, white);
+    }
+  return sb.build();
+}
+
+TEST(Clusters, LinksGrowWithTheSceneNotItsPairsAndKeepTheDenseAbsorbedPower) {
+  // Hierarchical radiosity with clusters as sources: a receiver takes a far
+  // cluster of boxes as one source when the power it could carry is small.
+  // Against the dense gathering solve on the same elements (every element
+  // pair, no clusters): the absorbed power; and the links' growth between a
+  // room of 4 and one of 64 boxes (all root pairs: exponent 2).
+  struct Size {
+    int n;
+    std::size_t polygons = 0, links = 0, cluster_links = 0;
+    double absorbed = 0;
+  };
+  std::vector<Size> sizes{{2}, {8}};
+  for (Size& z : sizes) {
+    MeshCommandOptions o = options(2.0, 1e-4);
+    o.mesh = MeshMethod::uniform;
+    const LitScene lit = run_mesh_stage(room_of_boxes(z.n), o);
+    z.polygons = lit.scene.polygons.size();
+    z.links = lit.solve.links;
+    z.cluster_links = lit.solve.cluster_links;
+    z.absorbed = lit.solve.absorbed.mean();
+  }
+  MeshCommandOptions g = options(2.0, 1e-4);
+  g.mesh = MeshMethod::uniform;
+  g.solver.method = SolverMethod::gathering;
+  const double dense = run_mesh_stage(room_of_boxes(sizes[1].n), g).solve.absorbed.mean();
+  const double growth = std::log(double(sizes[1].links) / double(sizes[0].links)) /
+                        std::log(double(sizes[1].polygons) / double(sizes[0].polygons));
+  std::printf("[ figures  ] %zu / %zu polygons: %zu / %zu links (%zu / %zu from clusters), growth n^%.2f\n",
+              sizes[0].polygons, sizes[1].polygons, sizes[0].links, sizes[1].links, sizes[0].cluster_links,
+              sizes[1].cluster_links, growth);
+  EXPECT_GT(sizes[1].cluster_links, sizes[1].links / 20) << "clusters carry a real share of the links";
+  EXPECT_LE(growth, 1.2) << "links grow faster than the scene";
+  test::ratchet_at_most("|hierarchical / gathering - 1| of the absorbed power, 64 boxes",
+                        std::abs(sizes[1].absorbed / dense - 1), 0.0035, 1.25, 0.002);
 }
 
 }  // namespace

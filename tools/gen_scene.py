@@ -94,9 +94,9 @@ def sphere(out, target):
         for j in range(segs):
             a, b, c, d = p(i, j), p(i, j + 1), p(i + 1, j + 1), p(i + 1, j)
             if i > 0:
-                out.face("sphere", "white", [a, b, d][::-1])
+                out.face("sphere", "white", [a, b, d])
             if i < rings - 1:
-                out.face("sphere", "white", [b, c, d][::-1])
+                out.face("sphere", "white", [b, c, d])
 
 
 def write(out, path):

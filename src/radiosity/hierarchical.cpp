@@ -23,6 +23,12 @@
 // keeps the result independent of the thread count. Rounds of refinement
 // then use the solved radiosities, as HSA91's BF refinement does.
 //
+// Clusters (Smits, Arvo & Greenberg 1994; Sillion 1995): a volume hierarchy
+// over the root triangles; initial linking refines every root against the
+// whole scene's cluster, so a far group of polygons whose power bound is
+// small is one source, and no pair of roots is visited unless the light
+// between them needs it.
+//
 // Display: a mesh vertex lies in one leaf; its indirect irradiance is the sum,
 // over the links of that leaf and of its ancestors, of the exact factor from
 // the vertex itself to the source element times the link's visibility and the
@@ -57,6 +63,7 @@ namespace penumbra {
 namespace {
 
 struct Node;
+struct Cluster;
 
 struct Link {
   const Node* source;
@@ -80,6 +87,9 @@ struct Node {
   RgbD next;              // Jacobi scratch
   std::vector<Link> links;  // as refined: to this element, from sources at any level
   std::vector<Link> flat;   // leaves: own and ancestors' links, factors from here
+  /// Links from clusters far enough to stand for all their members, with
+  /// the visibility their rays found.
+  std::vector<std::pair<const Cluster*, double>> cluster_links;
   Node* parent = nullptr;
   std::array<std::unique_ptr<Node>, 3> kid;  // two halves, or the up to three pieces of a cut
   int kids = 0;
@@ -100,6 +110,34 @@ Bounds3 bounds_of(const Node& n) {
   for (const Vec3& x : n.corner) b.extend(x);
   return b;
 }
+
+/// A cluster of root triangles, a node of a volume hierarchy over the whole
+/// scene (Smits, Arvo & Greenberg 1994, "A clustering algorithm for
+/// radiosity in complex environments"; Sillion 1995, "A unified
+/// hierarchical algorithm for global illumination with scattering volumes
+/// and object clusters"). A receiver far enough from it gathers from it as
+/// from one source: its members, grouped by orientation, radiate as
+/// Lambertian emitters from its centre.
+struct Cluster {
+  Vec3 centre;
+  double radius = 0;
+  Bounds3 box;
+  std::uint64_t key = 0;
+  std::array<const Cluster*, 2> sub{nullptr, nullptr};
+  Node* root = nullptr;  // a leaf of the cluster tree: one root triangle
+  std::vector<const Node*> members;
+  std::vector<double> cdf;  // cumulative member areas, for sample points
+  /// Members by orientation (cube-map cells of their normals): the
+  /// area-weighted mean normal of a cell and the power R A its members
+  /// reflect, refreshed after every sweep.
+  struct Bin {
+    Vec3 normal;
+    std::vector<const Node*> members;
+    RgbD power;
+  };
+  std::vector<Bin> bins;
+  double power = 0;  // the bins' total, mean over channels
+};
 
 /// The display mesh's direct irradiance as a field: exact at its vertices,
 /// linear over its triangles (which follow every shadow boundary), found by
@@ -445,6 +483,8 @@ void pull(Node& n) {
 
 struct Hierarchy {
   std::vector<std::unique_ptr<Node>> roots;
+  std::vector<std::unique_ptr<Cluster>> clusters;  // the last is the whole scene
+  const Cluster* top() const { return clusters.empty() ? nullptr : clusters.back().get(); }
   std::vector<std::vector<Node*>> polygon_roots;
   std::vector<Node*> all;     // depth-first, root by root: a fixed order
   std::vector<Node*> leaves;  // the same order
@@ -456,6 +496,78 @@ struct Hierarchy {
       if (n->leaf()) leaves.push_back(n);
   }
 };
+
+/// Each cluster's reflected power per orientation cell, from its members'
+/// current (pulled) radiosities.
+void refresh_clusters(Hierarchy& h) {
+  tbb::parallel_for(std::size_t(0), h.clusters.size(), [&](std::size_t i) {
+    Cluster& q = *h.clusters[i];
+    q.power = 0;
+    for (Cluster::Bin& b : q.bins) {
+      b.power = {};
+      for (const Node* m : b.members) b.power += m->reflected * m->area;
+      q.power += mean(b.power);
+    }
+  });
+}
+
+/// The cube-map cell of a unit normal: the face of its largest component
+/// and a 7 x 7 grid on it (an axis-aligned normal lands in a centre cell).
+int orientation_cell(const Vec3& n) {
+  const double ax = std::abs(n.x), ay = std::abs(n.y), az = std::abs(n.z);
+  const int axis = ax >= ay && ax >= az ? 0 : (ay >= az ? 1 : 2);
+  const double major = n[axis];
+  const double u = n[(axis + 1) % 3] / std::abs(major), v = n[(axis + 2) % 3] / std::abs(major);
+  auto cell = [](double t) { return std::clamp(int((t + 1) * 3.5), 0, 6); };
+  return ((axis * 2 + (major < 0)) * 7 + cell(u)) * 7 + cell(v);
+}
+
+/// Centre, radius, sampling and orientation cells of a cluster's members.
+void describe_cluster(const Context& c, Cluster& q) {
+  for (const Node* m : q.members)
+    for (const Vec3& x : m->corner) q.box.extend(x);
+  q.centre = (q.box.lo + q.box.hi) * 0.5;
+  double area = 0;
+  std::vector<std::pair<int, const Node*>> cells;
+  for (const Node* m : q.members) {
+    for (const Vec3& x : m->corner) q.radius = std::max(q.radius, distance(x, q.centre));
+    q.cdf.push_back(area += m->area);
+    cells.push_back({orientation_cell(c.normal(*m)), m});
+  }
+  std::stable_sort(cells.begin(), cells.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  for (std::size_t i = 0; i < cells.size(); ++i) {
+    if (i == 0 || cells[i].first != cells[i - 1].first) q.bins.emplace_back();
+    q.bins.back().members.push_back(cells[i].second);
+    q.bins.back().normal += c.normal(*cells[i].second) * cells[i].second->area;
+  }
+  for (Cluster::Bin& b : q.bins) b.normal = b.normal / std::max(length(b.normal), 1e-300);
+}
+
+/// The volume hierarchy over the roots, top-down by median splits of their
+/// centroids along the longest axis (ties by key: the tree depends on the
+/// scene alone). Returns the cluster of `roots`.
+const Cluster* build_clusters(const Context& c, Hierarchy& h, std::span<Node*> roots) {
+  auto q = std::make_unique<Cluster>();
+  q->members.assign(roots.begin(), roots.end());
+  if (roots.size() == 1) {
+    q->root = roots[0];
+    q->key = roots[0]->key;
+  } else {
+    Bounds3 centres;
+    for (const Node* r : roots) centres.extend(r->centroid);
+    const Vec3 ext = centres.diagonal();
+    const int axis = ext.x >= ext.y && ext.x >= ext.z ? 0 : (ext.y >= ext.z ? 1 : 2);
+    const std::size_t mid = roots.size() / 2;
+    std::nth_element(roots.begin(), roots.begin() + std::ptrdiff_t(mid), roots.end(), [&](const Node* a, const Node* b) {
+      return a->centroid[axis] < b->centroid[axis] || (a->centroid[axis] == b->centroid[axis] && a->key < b->key);
+    });
+    q->sub = {build_clusters(c, h, roots.first(mid)), build_clusters(c, h, roots.subspan(mid))};
+    q->key = hash_ids(q->sub[0]->key, q->sub[1]->key, 0xc105);
+  }
+  describe_cluster(c, *q);
+  h.clusters.push_back(std::move(q));
+  return h.clusters.back().get();
+}
 
 /// Each leaf's links and its ancestors' (together they cover every source it
 /// exchanges with exactly once), with the factors taken again from the
@@ -479,11 +591,34 @@ void flatten(const Context& c, Hierarchy& h, int round) {
   progress.done();
 }
 
+/// Irradiance at x (normal n) from a cluster seen as a point source at its
+/// centre: each orientation cell radiates I = R A cos / pi toward x.
+RgbD cluster_irradiance(const Cluster& q, const Vec3& x, const Vec3& n, double visibility) {
+  const Vec3 w = x - q.centre;
+  const double d2 = dot(w, w);
+  if (!(d2 > 0)) return {};
+  const Vec3 u = w / std::sqrt(d2);
+  const double receive = std::max(0.0, -dot(n, u));
+  if (!(receive > 0)) return {};
+  RgbD intensity;
+  for (const Cluster::Bin& b : q.bins) intensity += b.power * std::max(0.0, dot(b.normal, u));
+  return intensity * (receive * visibility / (kPi * d2));
+}
+
+/// What x (normal n) gathers through the cluster links of `leaf` and its
+/// ancestors.
+RgbD gather_clusters(const Node& leaf, const Vec3& x, const Vec3& n) {
+  RgbD g;
+  for (const Node* a = &leaf; a; a = a->parent)
+    for (const auto& [q, v] : a->cluster_links) g += cluster_irradiance(*q, x, n, v);
+  return g;
+}
+
 /// Every leaf's irradiance from its links: H_indirect, and next R.
-void gather(Hierarchy& h) {
+void gather(const Context& c, Hierarchy& h) {
   tbb::parallel_for(std::size_t(0), h.leaves.size(), [&](std::size_t i) {
     Node& n = *h.leaves[i];
-    RgbD g;
+    RgbD g = gather_clusters(n, n.centroid, c.normal(n));
     for (const Link& l : n.flat) g += l.source->reflected * (l.factor * l.visibility);
     n.indirect = g;
     n.next = n.rho * (n.direct + g);
@@ -492,14 +627,15 @@ void gather(Hierarchy& h) {
 
 /// Jacobi sweeps: `sweeps` of them, or (sweeps < 0) until the reflected power
 /// changes by less than `stop` in a sweep. Returns the sweeps run.
-int solve(Hierarchy& h, int sweeps, double stop, double& last_change) {
+int solve(const Context& c, Hierarchy& h, int sweeps, double stop, double& last_change) {
   int done = 0;
   last_change = HUGE_VAL;
   while (sweeps < 0 ? (done < 1000 && last_change > stop) : done < sweeps) {
-    gather(h);
+    gather(c, h);
     double change = 0;
     for (Node* n : h.leaves) change += std::abs(mean(n->next) - mean(n->reflected)) * n->area;
     tbb::parallel_for(std::size_t(0), h.roots.size(), [&](std::size_t r) { pull(*h.roots[r]); });
+    refresh_clusters(h);
     last_change = change;
     ++done;
   }
@@ -635,23 +771,84 @@ void set_tolerances(Context& c, double power) {
   c.contact_edge = c.min_edge / 4;
 }
 
-/// HSA91's initial linking and refinement, from the latest radiosities:
-/// every pair of root triangles of polygons that exchange light. Each task
-/// owns one receiver root and the links of its subtree.
+/// A point of the cluster, drawn by area, with its member's normal.
+SurfacePoint sample_cluster(const Context& c, const Cluster& q, Rng& rng) {
+  const double pick = rng.uniform() * q.cdf.back();
+  const std::size_t i = std::min(q.members.size() - 1,
+                                 std::size_t(std::upper_bound(q.cdf.begin(), q.cdf.end(), pick) - q.cdf.begin()));
+  return {random_point(*q.members[i], rng), c.normal(*q.members[i])};
+}
+
+/// Kernel-weighted visibility between p and the surfaces of q (its members
+/// may hide one another); 1 where the pair table proves every member's
+/// polygon unoccluded from p's (or culled), or no polygon meets the capsule
+/// between them.
+double cluster_visibility(const Context& c, const Node& p, const Cluster& q) {
+  const bool open = std::all_of(q.members.begin(), q.members.end(), [&](const Node* m) {
+    return m->polygon == p.polygon || c.pairs(m->polygon, p.polygon) != PairClass::partial;
+  });
+  if (open || !c.pairs.capsule_may_block(-1, p.polygon, p.centroid, q.centre, p.radius + q.radius)) return 1.0;
+  Rng rng(hash_ids(p.key, q.key, 0xc1a5));
+  return weighted_visibility(
+      c.vis, [&](Rng& r) { return random_point(p, r); }, c.normal(p), [&](Rng& r) { return sample_cluster(c, q, r); },
+      Vec3{}, c.opt.visibility_samples, rng);
+}
+
+/// Whether the cluster lies wholly behind p's plane (within tolerance).
+bool behind(const Context& c, const Node& p, const Cluster& q) {
+  const Vec3& n = c.normal(p);
+  const Vec3 far{n.x >= 0 ? q.box.hi.x : q.box.lo.x, n.y >= 0 ? q.box.hi.y : q.box.lo.y,
+                 n.z >= 0 ? q.box.hi.z : q.box.lo.z};
+  return dot(far - p.centroid, n) <= c.plane_tolerance;
+}
+
+/// Links receiver p to the scene below cluster q (Smits, Arvo & Greenberg
+/// 1994's refinement, with clusters as sources): q stands for its members
+/// when p is outside its bounding sphere by at least q's radius (a point
+/// source is then a fair image of it) and the power it could send, rho_p
+/// P_q A_p / (pi gap^2), is below epsilon; otherwise the bigger of the two
+/// is opened (p bisected, or q's children linked), down to pairs of
+/// elements, which HSA91's element refinement takes over.
+void refine_from_cluster(Context& c, Node& p, const Cluster& q) {
+  if (q.root) {
+    if (q.root->polygon == p.polygon) return;
+    const PairClass cls = c.pairs(q.root->polygon, p.polygon);
+    if (cls != PairClass::culled) refine(c, p, *q.root, cls);
+    return;
+  }
+  if (behind(c, p, q)) return;
+  const double gap = distance(p.centroid, q.centre) - p.radius - q.radius;
+  const double bound = mean(p.rho) * q.power * p.area / (kPi * gap * gap);
+  if (gap >= q.radius && bound <= c.epsilon_power) {
+    const double v = cluster_visibility(c, p, q);
+    if (v > 0) p.cluster_links.push_back({&q, v});
+    return;
+  }
+  if (p.radius > q.radius && p.splittable) {
+    split(c, p);
+    for (auto& k : p.children()) refine_from_cluster(c, *k, q);
+    return;
+  }
+  for (const Cluster* sub : q.sub) refine_from_cluster(c, p, *sub);
+}
+
+/// HSA91's initial linking and refinement, from the latest radiosities, with
+/// clusters: every root receives from the whole scene's cluster, opened as
+/// the bound demands, so links grow with what each receiver needs to see,
+/// not with the polygons squared. Each task owns one receiver root and the
+/// links of its subtree.
 void link(Context& c, Hierarchy& h, int round) {
   double reflected_power = 0;
   for (auto& r : h.roots) reflected_power += mean(r->reflected) * r->area;
   c.epsilon_power = c.opt.link_epsilon * std::max(reflected_power, 1e-300);
-  for (Node* n : h.all) n->links.clear();
+  for (Node* n : h.all) {
+    n->links.clear();
+    n->cluster_links.clear();
+  }
+  refresh_clusters(h);
   Progress progress(fmt::format("hierarchical links (round {})", round + 1), h.roots.size());
   tbb::parallel_for(std::size_t(0), h.roots.size(), [&](std::size_t i) {
-    Node& p = *h.roots[i];
-    for (std::size_t j = 0; j < h.roots.size(); ++j) {
-      Node& q = *h.roots[j];
-      if (q.polygon == p.polygon) continue;
-      const PairClass cls = c.pairs(q.polygon, p.polygon);
-      if (cls != PairClass::culled) refine(c, p, q, cls);
-    }
+    if (h.top()) refine_from_cluster(c, *h.roots[i], *h.top());
     progress.advance();
   });
   progress.done();
@@ -670,14 +867,16 @@ void link(Context& c, Hierarchy& h, int round) {
 /// needs N - 1 sweeps); otherwise it converges from the current state, each
 /// element first made the mean of its leaves (those split in this round
 /// start from their parent's state). Returns the sweeps run.
-int sweep(Hierarchy& h, int bounces, double stop, double& residual) {
+int sweep(const Context& c, Hierarchy& h, int bounces, double stop, double& residual) {
   if (bounces >= 0) {
     for (auto& r : h.roots) reset_to_direct(*r);
-    return solve(h, bounces - 1, 0, residual);
+    refresh_clusters(h);
+    return solve(c, h, bounces - 1, 0, residual);
   }
   for (Node* n : h.leaves) n->next = n->reflected;
   for (auto& r : h.roots) pull(*r);
-  return solve(h, -1, stop, residual);
+  refresh_clusters(h);
+  return solve(c, h, -1, stop, residual);
 }
 
 /// What the point x (normal n) gathers through link l from `source` (the
@@ -719,7 +918,7 @@ RgbD gather_point(const Context& c, const Hierarchy& h, int p, Vec3 x, std::uint
   // direction depends on that triangle, and the limits need not sum to the
   // closure of a room (a furnace corner gets 0.984 instead of 1).
   x = x + (leaf->centroid - x) * 1e-6;
-  RgbD hi;
+  RgbD hi = gather_clusters(*leaf, x, nrm);
   for (const Node* n = leaf; n; n = n->parent)
     for (const Link& l : n->links) hi += gather_source(c, x, nrm, *l.source, l, id);
   return hi;
@@ -756,11 +955,15 @@ void write_radiosity(const Scene& scene, Mesh& mesh, const std::vector<RgbD>& di
 /// lands nowhere plus the reflected power that no link carries. The
 /// vertices' gather is one more bounce than the sweeps ran: it is gathered
 /// on the elements too, so that the account matches.
-void account_energy(Hierarchy& h, SolveResult& out) {
+void account_energy(const Context& c, Hierarchy& h, SolveResult& out) {
   if (h.all.empty()) h.collect();
-  gather(h);
+  gather(c, h);
   RgbD landed, leaving, arriving;
-  for (Node* n : h.all) out.links += n->links.size();
+  for (Node* n : h.all) {
+    out.links += n->links.size() + n->cluster_links.size();
+    out.cluster_links += n->cluster_links.size();
+  }
+  out.clusters = h.clusters.size();
   for (Node* n : h.leaves) {
     ++out.elements;
     arriving += n->indirect * n->area;
@@ -787,13 +990,16 @@ SolveResult solve_hierarchical(const Scene& scene, Mesh& mesh, const Visibility&
   const double power = emitted_power(scene, out);
   set_tolerances(c, power);
   tbb::parallel_for(std::size_t(0), h.roots.size(), [&](std::size_t r) { init_node(c, *h.roots[r]); });
+  std::vector<Node*> roots;
+  for (auto& r : h.roots) roots.push_back(r.get());
+  if (!roots.empty()) build_clusters(c, h, roots);
 
   double residual = 0;
   const int rounds = opt.bounces == 0 ? 0 : std::max(1, opt.refine_rounds);
   for (int round = 0; round < rounds; ++round) {
     link(c, h, round);
     Timer t;
-    const int sweeps = sweep(h, opt.bounces, opt.tolerance * std::max(power, 1e-300), residual);
+    const int sweeps = sweep(c, h, opt.bounces, opt.tolerance * std::max(power, 1e-300), residual);
     out.iterations += sweeps;
     log_info("hierarchical round {} of {}: {} leaves, {} sweeps in {:.2f} s, change {:.3g} of the emitted power",
              round + 1, rounds, h.leaves.size(), sweeps, t.seconds(), power > 0 ? residual / power : 0.0);
@@ -802,7 +1008,7 @@ SolveResult solve_hierarchical(const Scene& scene, Mesh& mesh, const Visibility&
 
   std::vector<RgbD> indirect = rounds > 0 ? display_gather(c, h, mesh) : std::vector<RgbD>(mesh.vertex_count());
   write_radiosity(scene, mesh, direct_vertex, indirect);
-  account_energy(h, out);
+  account_energy(c, h, out);
   out.nodes = c.nodes.load();
   out.rays = vis.rays_cast() - rays0;
   return out;

@@ -53,6 +53,8 @@ struct SolveResult {
   std::size_t elements = 0;
   bool matrix_stored = false;
   std::size_t links = 0;  // hierarchical: links of the final hierarchy
+  std::size_t cluster_links = 0;  // hierarchical: of those, links from clusters
+  std::size_t clusters = 0;       // hierarchical: nodes of the volume hierarchy
   std::size_t nodes = 0;  // hierarchical: elements of every level
 };
 

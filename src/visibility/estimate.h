@@ -10,10 +10,19 @@
 
 namespace penumbra {
 
+/// A sample point with its surface normal, for surfaces whose normal varies
+/// from sample to sample (a cluster of polygons).
+struct SurfacePoint {
+  Vec3 p, n;
+};
+inline SurfacePoint with_normal(const Vec3& p, const Vec3& n) { return {p, n}; }
+inline SurfacePoint with_normal(const SurfacePoint& s, const Vec3&) { return s; }
+
 /// Kernel-weighted visibility (the estimator of Wallace, Elmquist & Haines
 /// 1989's ray-cast form factors, normalised): `samples` rays between points
 /// drawn by sample_a(rng) on a surface with normal na and sample_b(rng) on
-/// one with normal nb (drawn in that order, a then b, per ray), each
+/// one with normal nb (drawn in that order, a then b, per ray; a sampler
+/// that returns a SurfacePoint gives its own normal instead), each
 /// weighted by the point-to-point form-factor kernel cos(a) cos(b) / r^2.
 /// A ray between close points, which carry most of the exchange, counts
 /// more than one between far corners: an unweighted fraction darkens contact
@@ -24,14 +33,14 @@ double weighted_visibility(const Visibility& vis, SampleA&& sample_a, const Vec3
                            const Vec3& nb, int samples, Rng& rng) {
   double seen = 0, total = 0;
   for (int s = 0; s < std::max(1, samples); ++s) {
-    const Vec3 a = sample_a(rng);
-    const Vec3 b = sample_b(rng);
-    const Vec3 d = b - a;
+    const SurfacePoint a = with_normal(sample_a(rng), na);
+    const SurfacePoint b = with_normal(sample_b(rng), nb);
+    const Vec3 d = b.p - a.p;
     const double r2 = dot(d, d);
-    const double w = r2 > 0 ? std::max(0.0, dot(na, d)) * std::max(0.0, -dot(nb, d)) / (r2 * r2) : 0.0;
+    const double w = r2 > 0 ? std::max(0.0, dot(a.n, d)) * std::max(0.0, -dot(b.n, d)) / (r2 * r2) : 0.0;
     if (!(w > 0)) continue;
     total += w;
-    if (!vis.occluded(a, b)) seen += w;
+    if (!vis.occluded(a.p, b.p)) seen += w;
   }
   return total > 0 ? seen / total : 1.0;
 }

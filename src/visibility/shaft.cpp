@@ -142,7 +142,7 @@ const std::vector<int>* PairTable::occluders(int source, int receiver) const {
 
 bool PairTable::capsule_may_block(int source, int receiver, const Vec3& a, const Vec3& b, double radius) const {
   const Vec3 d = b - a;
-  const auto* occluders = this->occluders(source, receiver);
+  const auto* occluders = source >= 0 ? this->occluders(source, receiver) : nullptr;
   if (occluders) {
     for (int o : *occluders)
       if (segment_meets_box(a, d, scene_->polygons[std::size_t(o)].bounds, radius)) return true;

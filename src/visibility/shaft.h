@@ -77,7 +77,8 @@ class PairTable {
   /// r_a + r_b around the segment ab, so a polygon whose bounding box, grown
   /// by that radius, misses the segment cannot block any of them. The
   /// candidates are the pair's occluders where known, else every polygon but
-  /// the two (found in the polygon tree).
+  /// the two (found in the polygon tree). source < 0: a source of several
+  /// polygons (a cluster), whose own polygons may block too.
   bool capsule_may_block(int source, int receiver, const Vec3& a, const Vec3& b, double radius) const;
 
   /// The occluders of the partial pair (light, receiver) that may block some
