@@ -96,9 +96,9 @@ def table(rows):
     for kind in dict.fromkeys(r["kind"] for r in rows):
         sel = [r for r in rows if r["kind"] == kind and r["status"] == "ok" and r["polygons"] >= 300]
         xs = [r["polygons"] for r in sel]
-        out.append(f"| {kind} | " + " | ".join(
-            f"{fit(xs, [r.get(k) for r in sel]):.2f}"
-            for k in ["wall_s", "cpu_s", "mesh_s", "direct_s", "solve_s", "peak_MB", "vertices", "links"]) + " |")
+        fits = [fit(xs, [r.get(k) for r in sel])
+                for k in ["wall_s", "cpu_s", "mesh_s", "direct_s", "solve_s", "peak_MB", "vertices", "links"]]
+        out.append(f"| {kind} | " + " | ".join("—" if math.isnan(b) else f"{b:.2f}" for b in fits) + " |")
     return "\n".join(out) + "\n"
 
 

@@ -1,15 +1,29 @@
 #!/usr/bin/env bash
-# Scaling of the full mesh stage (mesh, direct light, solve) with the number
-# of occluders under one light and with the polygon count of an unoccluded,
-# finely tessellated room: runs the Scaling benchmarks of penumbra_bench
-# (each configuration in its own process, peak memory measured) and fits the
-# growth exponent b of time ~ n^b by least squares in log-log.
-#   bash tools/scaling.sh            # builds if needed; writes out/scaling.json
+# Scaling of the whole mesh stage (mesh, direct light, solve), two ways:
+#  1. the Scaling benchmarks of penumbra_bench: occluders under one light and
+#     an unoccluded, finely tessellated room (each configuration in its own
+#     process, peak memory measured), written to out/scaling.json;
+#  2. tools/scaling.py: `penumbra mesh` on generated scenes of 10^2 to 10^4
+#     polygons and more (a room of boxes, a tessellated sphere, a room under
+#     many small lights; tools/gen_scene.py), written to out/scaling/.
+# Both fit the growth exponent b of time ~ n^b by least squares in log-log.
+#   bash tools/scaling.sh                  # both; builds if needed
+#   bash tools/scaling.sh --scenes-only --boxes 300,1000,3000 --sphere '' --lights ''
+#   bash tools/scaling.sh --bench-only
+# Options after the first go to tools/scaling.py (see its --help).
 set -euo pipefail
+mode=both
+case "${1:-}" in
+  --scenes-only) mode=scenes; shift ;;
+  --bench-only) mode=bench; shift ;;
+esac
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="${BUILD_DIR:-$root/build}"
 [ -x "$build/penumbra_bench" ] || bash "$root/tools/build.sh"
 mkdir -p "$root/out"
+if [ "$mode" = scenes ]; then
+  exec python3 "$root/tools/scaling.py" "$@"
+fi
 json="$root/out/scaling.json"
 "$build/penumbra_bench" --benchmark_filter='Scaling' --benchmark_format=json --benchmark_out="$json" \
   --benchmark_out_format=json > /dev/null
@@ -36,3 +50,6 @@ for family, key in (("BM_ScalingOccluders", "occluders"), ("BM_ScalingTessellate
         fit(xs, [r["direct_s"] for r in rs]), fit(xs, [r["solve_s"] for r in rs]),
         fit(xs, [r["peak_MB"] for r in rs])))
 PY
+if [ "$mode" = both ]; then
+  python3 "$root/tools/scaling.py" "$@"
+fi
