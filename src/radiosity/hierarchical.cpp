@@ -879,12 +879,6 @@ int sweep(const Context& c, Hierarchy& h, int bounces, double stop, double& resi
   return solve(c, h, -1, stop, residual);
 }
 
-/// What the point x (normal n) gathers through link l from `source` (the
-/// link's source or one of its descendants). A point closer to the source
-/// than its size sees its radiosity vary across it (the floor darkening
-/// toward a box's foot, seen from just above the foot): where the source
-/// has children, their own radiosities are gathered instead, down to the
-/// finest elements the hierarchy made there.
 /// The point-to-triangle factor of a source at least 8 of its radii away, by
 /// the degree-2 rule with three interior points (Strang & Fix) applied to
 /// the differential kernel cos cos / (pi r^2): its relative error falls as
@@ -904,6 +898,12 @@ double far_factor(const Vec3& x, const Vec3& n, const Node& source, const Vec3& 
   return sum * source.area / (3 * kPi);
 }
 
+/// What the point x (normal n) gathers through link l from `source` (the
+/// link's source or one of its descendants). A point closer to the source
+/// than its size sees its radiosity vary across it (the floor darkening
+/// toward a box's foot, seen from just above the foot): where the source
+/// has children, their own radiosities are gathered instead, down to the
+/// finest elements the hierarchy made there.
 RgbD gather_source(const Context& c, const Vec3& x, const Vec3& n, const Node& source, const Link& l,
                    std::uint64_t id) {
   const double d = distance(x, source.centroid);
@@ -912,16 +912,19 @@ RgbD gather_source(const Context& c, const Vec3& x, const Vec3& n, const Node& s
     for (const auto& k : source.children()) sum += gather_source(c, x, n, *k, l, id);
     return sum;
   }
-  const double f = d > 8 * source.radius ? far_factor(x, n, source, c.normal(source))
-                                         : point_front_form_factor(x, n, source.corner, c.normal(source));
+  // Beyond 8 of its radii a source is far: its factor by the quadrature
+  // rule, and where the link's rays all got through (or none did) the
+  // point takes the link's visibility; nearer, or where the link is partly
+  // blocked, the point casts rays of its own (reusing the link's value at
+  // every distance lets a shadow edge of the Cornell box's blocks through:
+  // 13 % worst 8 x 8 block against 5 %).
+  const bool far = d > 8 * source.radius;
+  const double f = far ? far_factor(x, n, source, c.normal(source))
+                       : point_front_form_factor(x, n, source.corner, c.normal(source));
   if (!(f > 0)) return {};
-  // Rays of its own only where the link's elements see each other in part:
-  // where all of the link's rays got through (or none did), no shadow
-  // boundary was found between the two elements, and the point, inside the
-  // receiving element, takes the link's value.
-  const bool partly = l.visibility > 0 && l.visibility < 1;
-  const double vis =
-      l.occludable && partly ? point_visibility(c, x, n, source, hash_ids(id, source.key, 0x7e47)) : l.visibility;
+  const bool settled = far && (l.visibility == 0 || l.visibility == 1);
+  const double vis = l.occludable && !settled ? point_visibility(c, x, n, source, hash_ids(id, source.key, 0x7e47))
+                                              : l.visibility;
   return source.reflected * (f * vis);
 }
 
