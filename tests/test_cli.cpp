@@ -167,7 +167,7 @@ TEST(Cli, MeshThenReRenderThePly) {
                           "\"vertices\"", "\"rays\"", "\"discontinuities\"", "\"d0\"", "\"d1\"", "\"d2\"",
                           "\"pairs\"", "\"culled\"", "\"unoccluded\"", "\"partial\"", "\"umbra\"",
                           "\"solver\"", "\"method\"", "\"iterations\"", "\"residual\"", "\"emitted\"",
-                          "\"absorbed\""})
+                          "\"absorbed\"", "\"memory\"", "\"peak_MB\"", "\"per_polygon_kB\""})
     EXPECT_NE(ss.str().find(key), std::string::npos) << key;
 }
 

@@ -1,4 +1,6 @@
 // The report JSON (README.md, section 'File formats'): fixed keys; extra keys are additions.
+#include <sys/resource.h>
+
 #include <nlohmann/json.hpp>
 
 #include "io/atomic_file.h"
@@ -14,6 +16,15 @@ nlohmann::json timings(const Timings& t) {
           {"solve", t.solve}, {"render", t.render}, {"total", t.total}};
 }
 
+/// The process's peak resident memory so far (MB; Linux reports kB), and
+/// per input polygon (kB).
+nlohmann::json memory(std::size_t polygons) {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  const double mb = double(usage.ru_maxrss) / 1024.0;
+  return {{"peak_MB", mb}, {"per_polygon_kB", polygons > 0 ? 1024.0 * mb / double(polygons) : 0.0}};
+}
+
 }  // namespace
 
 void write_report(const std::string& path, const ReportInput& in) {
@@ -23,6 +34,7 @@ void write_report(const std::string& path, const ReportInput& in) {
   j["scene"] = in.scene_path;
   j["threads"] = in.threads;
   j["timings_s"] = timings(in.timings);
+  j["memory"] = memory(in.polygons);
   nlohmann::json counts = {{"polygons", in.polygons}, {"lights", 0}, {"elements", in.elements},
                            {"vertices", in.vertices}, {"rays", 0},
                            {"discontinuities", {{"d0", 0}, {"d1", 0}, {"d2", 0}}},
