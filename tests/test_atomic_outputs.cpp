@@ -164,13 +164,17 @@ bool kill_mid_write(const std::vector<std::string>& args, const std::string& out
   if (!tmp) return false;
   child.signal(SIGSTOP);
   const fs::path tmp_path = out.parent_path() / *tmp;
+  // Gone already: the writer finished and renamed between its first write
+  // and the stop, so the output is rightly the new one; the caller retries.
   const bool caught = fs::exists(tmp_path);
-  for (const auto& [path, bytes] : earlier) EXPECT_EQ(slurp(path), bytes) << path << " while the writer is frozen";
+  if (caught)
+    for (const auto& [path, bytes] : earlier) EXPECT_EQ(slurp(path), bytes) << path << " while the writer is frozen";
   child.signal(SIGKILL);
   const int status = child.wait();
+  if (!caught) return false;
   EXPECT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL);
   for (const auto& [path, bytes] : earlier) EXPECT_EQ(slurp(path), bytes) << path << " after the kill";
-  return caught;
+  return true;
 }
 
 TEST(AtomicOutputs, KilledMeshKeepsTheEarlierOutput) {
@@ -180,7 +184,7 @@ TEST(AtomicOutputs, KilledMeshKeepsTheEarlierOutput) {
   const std::string earlier = slurp(out);
   ASSERT_GT(earlier.size(), 100u);
   bool caught = false;
-  for (int attempt = 0; attempt < 3 && !caught; ++attempt) {
+  for (int attempt = 0; attempt < 5 && !caught; ++attempt) {
     caught = kill_mid_write(mesh_args(out), out, {{out, earlier}});
     ASSERT_FALSE(HasFailure());
     if (!caught) spit(out, earlier);  // it finished first: put the earlier output back
@@ -203,7 +207,7 @@ TEST(AtomicOutputs, KilledRenderKeepsTheEarlierImages) {
   ASSERT_FALSE(old_exr.empty());
   ASSERT_FALSE(old_png.empty());
   bool caught = false;
-  for (int attempt = 0; attempt < 3 && !caught; ++attempt) {
+  for (int attempt = 0; attempt < 5 && !caught; ++attempt) {
     caught = kill_mid_write(render_args(exr, png), exr, {{exr, old_exr}, {png, old_png}});
     ASSERT_FALSE(HasFailure());
     if (!caught) {
