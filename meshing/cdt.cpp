@@ -258,10 +258,8 @@ class Builder {
   bool admissible(const Vec3& p) const {
     if (!is_finite(p)) return false;
     const Vec2 q = in_.frame.to_local(p);
-    if (!std::isfinite(q.x) || !std::isfinite(q.y) || !point_in_polygon(loop_, q)) return false;
-    for (std::size_t i = 0, k = loop_.size(); i < k; ++i)
-      if (segment_distance(loop_[i], loop_[(i + 1) % k], q) <= in_.snap_tolerance) return false;
-    return true;
+    return std::isfinite(q.x) && std::isfinite(q.y) && point_in_polygon(loop_, q) &&
+           boundary_distance(loop_, q) > in_.snap_tolerance;
   }
 
   bool on_constraint(Vertex v) const {

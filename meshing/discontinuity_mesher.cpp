@@ -111,11 +111,7 @@ void grading_row(const Frame& frame, std::span<const Vec2> loop, const std::arra
     const Vec2 along = a + u * (len * (i + 0.5) / n);
     for (const double side : {d, -d}) {
       const Vec2 q = along + w * side;
-      if (!point_in_polygon(loop, q)) continue;
-      bool clear = true;
-      for (std::size_t k = 0; k < loop.size() && clear; ++k)
-        clear = segment_distance(loop[k], loop[(k + 1) % loop.size()], q) > 0.5 * d;
-      if (clear) out.push_back(frame.to_world(q));
+      if (point_in_polygon(loop, q) && boundary_distance(loop, q) > 0.5 * d) out.push_back(frame.to_world(q));
     }
   }
 }

@@ -20,10 +20,7 @@ ReceiverClip::ReceiverClip(std::span<const Vec3> polygon, double tol)
 }
 
 bool ReceiverClip::contains_2d(const Vec2& q) const {
-  if (point_in_polygon(poly_, q)) return true;
-  for (std::size_t i = 0, n = poly_.size(); i < n; ++i)
-    if (segment_distance(poly_[i], poly_[(i + 1) % n], q) <= tol_) return true;
-  return false;
+  return point_in_polygon(poly_, q) || boundary_distance(poly_, q) <= tol_;
 }
 
 bool ReceiverClip::contains(const Vec3& x) const { return contains_2d(frame_.to_local(x)); }

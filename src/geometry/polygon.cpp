@@ -98,6 +98,12 @@ double segment_distance(const Vec2& a, const Vec2& b, const Vec2& p) {
   return length(p - (a + ab * t));
 }
 
+double boundary_distance(std::span<const Vec2> loop, const Vec2& p) {
+  double d = HUGE_VAL;
+  for (std::size_t i = 0, k = loop.size(); i < k; ++i) d = std::min(d, segment_distance(loop[i], loop[(i + 1) % k], p));
+  return d;
+}
+
 double segment_distance(const Vec3& a, const Vec3& b, const Vec3& p) {
   const Vec3 ab = b - a;
   const double l2 = length2(ab);

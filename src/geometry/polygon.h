@@ -47,6 +47,8 @@ bool point_in_polygon(std::span<const Vec2> poly, const Vec2& p);
 /// Distance from p to the segment [a, b].
 double segment_distance(const Vec2& a, const Vec2& b, const Vec2& p);
 double segment_distance(const Vec3& a, const Vec3& b, const Vec3& p);
+/// Distance from p to the boundary of the closed 2D loop (its nearest edge).
+double boundary_distance(std::span<const Vec2> loop, const Vec2& p);
 
 /// Whether some of `points` lie beyond `tol` on each side of the plane.
 bool straddles(std::span<const Vec3> points, const Plane& plane, double tol);

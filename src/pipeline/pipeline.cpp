@@ -72,21 +72,17 @@ std::size_t add_adaptive_points(const Scene& s, const Mesh& mesh, const Visibili
   std::vector<double> peak(n, 0.0);
   for (std::size_t v = 0; v < mesh.vertex_count(); ++v)
     peak[std::size_t(mesh.vertex_polygon[v])] = std::max(peak[std::size_t(mesh.vertex_polygon[v])], hv[v].mean());
-  std::vector<std::size_t> tested;
-  std::vector<DirectQuery> centroids;
+  std::vector<DirectQuery> centroids;  // seed: the triangle
   for (std::size_t t = 0; t < mesh.triangle_count(); ++t) {
     const int p = mesh.triangle_polygon[t];
-    if (!lit[std::size_t(p)] || !(peak[std::size_t(p)] > 0)) continue;
-    tested.push_back(t);
-    centroids.push_back({mesh.triangle_centroid(t), p, t});
+    if (lit[std::size_t(p)] && peak[std::size_t(p)] > 0) centroids.push_back({mesh.triangle_centroid(t), p, t});
   }
   const std::string test = fmt::format("adaptive test (pass {})", pass);
   const auto exact = direct_at_all(s, centroids, vis, pairs, dopt, &cache, test.c_str());
   mopt.extra_points.resize(n);
   std::size_t added = 0;
-  for (std::size_t i = 0; i < tested.size(); ++i) {  // serial: order independent of threads
-    const std::size_t t = tested[i];
-    const auto& f = mesh.triangles[t];
+  for (std::size_t i = 0; i < centroids.size(); ++i) {  // serial: order independent of threads
+    const auto& f = mesh.triangles[centroids[i].seed];
     const RgbD interp = (hv[std::size_t(f[0])] + hv[std::size_t(f[1])] + hv[std::size_t(f[2])]) / 3.0;
     if (!(std::abs(exact[i].mean() - interp.mean()) > tol * peak[std::size_t(centroids[i].receiver)])) continue;
     mopt.extra_points[std::size_t(centroids[i].receiver)].push_back(centroids[i].p);
@@ -110,7 +106,10 @@ void count_umbra_pairs(const Scene& s, const Mesh& mesh, const PairTable& pairs,
     bool hidden = !vertices[std::size_t(r)].empty();
     for (std::size_t v : vertices[std::size_t(r)]) {
       const Vec3 p = mesh.positions[v] + mesh.side_of(v) * side;
-      if (visible_light_factor(s, p, nrm, l, pairs.occluders_seen_from(l, r, p)).visibility_class != 0) { hidden = false; break; }
+      if (visible_light_factor(s, p, nrm, l, pairs.occluders_seen_from(l, r, p)).visibility_class != 0) {
+        hidden = false;
+        break;
+      }
     }
     umbra[k] = hidden;
   });

@@ -682,10 +682,7 @@ bool touches(const ScenePolygon& a, const ScenePolygon& b, double tol) {
   for (const Vec3& v : b.vertices) loop.push_back(frame.to_local(v));
   auto on_b = [&](const Vec3& x) {
     const Vec2 q = frame.to_local(x);
-    if (point_in_polygon(loop, q)) return true;
-    for (std::size_t i = 0; i < loop.size(); ++i)
-      if (segment_distance(loop[i], loop[(i + 1) % loop.size()], q) <= tol) return true;
-    return false;
+    return point_in_polygon(loop, q) || boundary_distance(loop, q) <= tol;
   };
   for (std::size_t i = 0; i < a.vertices.size(); ++i) {
     const Vec3 &x = a.vertices[i], &y = a.vertices[(i + 1) % a.vertices.size()];
