@@ -832,5 +832,33 @@ TEST(DiscontinuityReconstruction, StackedSquaresPenumbra) {
   ratchet_factor(kStacked, reconstruction_factor(kStacked), 1.79);
 }
 
+/// The exact direct light kept across adaptive passes (DirectCache) is the
+/// light at each final vertex: every vertex of a two-pass box on the floor,
+/// evaluated afresh without the cache, gives the lit mesh's B to float
+/// rounding.
+TEST(DirectCacheAcrossPasses, EveryVertexHasItsOwnExactLight) {
+  MeshCommandOptions o;
+  o.adaptive_passes = 2;
+  o.solver.bounces = 0;
+  const LitScene lit = run_mesh_stage(test::source_path("scenes/box_on_floor.obj"), o);
+  ASSERT_GT(lit.adaptive_points, 0u);
+  const Scene& s = lit.scene;
+  const auto vis = build_scene_visibility(s);
+  const PairTable pairs(s);
+  const DirectOptions exact = exact_direct_options(s, pairs);
+  const double side = SceneTolerances::of(s).side_offset;
+  double worst = 0;
+  for (std::size_t v = 0; v < lit.mesh.vertex_count(); ++v) {
+    const int r = lit.mesh.vertex_polygon[v];
+    const Vec3 p = lit.mesh.positions[v] + lit.mesh.side_of(v) * side;
+    const Material& m = s.material_of(r);
+    const double want =
+        (m.emitted_radiosity() + to_double(m.reflectance) * direct_at(s, p, r, *vis, pairs, exact, v)).mean();
+    const double got = double(lit.mesh.radiosity[v].mean());
+    worst = std::max(worst, std::abs(got - want) / std::max(want, 1e-3));
+  }
+  EXPECT_LT(worst, 1e-6) << "a cached value stands for another point";
+}
+
 }  // namespace
 }  // namespace penumbra
