@@ -8,8 +8,9 @@
 // the plane through p parallel to it, and projected centrally from p onto the
 // light's plane. The light minus the union of those projections is exactly
 // the part of the light p sees; its form factor is Lambert's contour formula
-// summed over the region's boundaries (outer loops minus holes). The polygon
-// Boolean work is exact (CGAL EPECK); everything else is double.
+// summed over the region's boundaries. The subtraction cuts the light into
+// disjoint convex fragments in double; beyond a budget of fragments the
+// exact Boolean operations (CGAL EPECK) take over.
 #include <CGAL/Boolean_set_operations_2.h>
 #include <CGAL/Exact_predicates_exact_constructions_kernel.h>
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
@@ -256,6 +257,9 @@ struct Evaluator {
   Vec3 p, n, light_normal;
   double unoccluded = 0;  // the factor of the whole light
   double area_tol = 0;    // below this a region is rounding, not area
+  /// A fragment left between two pieces that share an edge is a rounding
+  /// sliver, ulps wide; 1/64 of area_tol drops those and no real part.
+  double sliver = 0;
   double light_area = 0;
 
   /// Loop to world coordinates; returns its unsigned area in the plane.
@@ -286,6 +290,12 @@ ExactPolygon exact_polygon(const Piece& piece) {
   ExactPolygon poly;
   for (const auto& q : piece.hull) poly.push_back({q.x(), q.y()});
   return poly;
+}
+
+std::vector<ExactPolygon> exact_blockers(const std::vector<Piece>& pieces) {
+  std::vector<ExactPolygon> blockers;
+  for (const Piece& piece : pieces) blockers.push_back(exact_polygon(piece));
+  return blockers;
 }
 
 ExactPolygonSet light_set(const std::vector<Vec2>& light2) {
@@ -350,70 +360,81 @@ std::vector<Vec2> clip_left(const std::vector<Vec2>& loop, const Vec2& a, const 
   return out;
 }
 
-/// The part of a convex counter-clockwise loop inside a convex piece.
-std::vector<Vec2> intersect_convex(std::vector<Vec2> loop, const std::vector<Vec2>& piece) {
-  for (std::size_t i = 0, k = piece.size(); i < k && loop.size() >= 3; ++i)
-    loop = clip_left(loop, piece[i], piece[(i + 1) % k]);
-  return loop;
-}
-
-/// Area and factor of the union of convex regions on the light's plane.
-struct UnionMeasure {
-  double area = 0, factor = 0;
-  std::size_t terms = 0;
+/// A convex part of the visible light, with its bounding box.
+struct Fragment {
+  std::vector<Vec2> loop;
+  Box2 box;
 };
 
-/// Inclusion–exclusion over the intersections of the cuts (the pieces'
-/// parts on the light), depth first: the factor is additive over regions,
-/// so the union's is the alternating sum of its intersections' factors, and
-/// a branch ends where an intersection has no area (its supersets have
-/// none either). Returns false when more than `budget` terms are needed.
-bool add_intersections(const std::vector<std::vector<Vec2>>& cuts, std::size_t next, const std::vector<Vec2>& region,
-                       double sign, const Evaluator& ev, std::size_t budget, UnionMeasure& u) {
-  std::vector<Vec3> loop;
-  for (std::size_t j = next; j < cuts.size(); ++j) {
-    const std::vector<Vec2> r = intersect_convex(region, cuts[j]);
-    if (r.size() < 3 || std::abs(signed_area(r)) <= ev.area_tol) continue;
-    if (++u.terms > budget) return false;
-    u.area -= sign * ev.to_world(r, loop);
-    u.factor -= sign * ev.factor(loop);
-    if (!add_intersections(cuts, j + 1, r, -sign, ev, budget, u)) return false;
-  }
-  return true;
+Fragment make_fragment(std::vector<Vec2> loop) {
+  Fragment f{std::move(loop), {}};
+  for (const Vec2& q : f.loop) f.box.extend(q);
+  return f;
 }
 
-/// A convex light: each piece is first cut to the light (convex clipping),
-/// pieces that miss drop out, and the union of the cuts is measured by
-/// inclusion–exclusion in double. A union that needs more than a few
-/// thousand intersection terms (many pieces over one another) goes to the
-/// exact Boolean operations instead.
-VisibleLight subtract_from_convex(const std::vector<Piece>& pieces, const std::vector<Vec2>& light2,
-                                  const Evaluator& ev) {
-  constexpr std::size_t kBudget = 4096;
-  std::vector<std::vector<Vec2>> cuts;
-  std::vector<const Piece*> hit;
-  UnionMeasure u;
-  std::vector<Vec3> loop;
+/// The parts of a convex fragment outside a convex piece, appended to `out`
+/// as convex fragments: the part right of the piece's first edge, then the
+/// part right of the second edge and left of the first, and so on, which
+/// tile fragment minus piece. Parts with no more area than `sliver` (the
+/// rounding along a shared edge) are dropped.
+void add_outside(std::vector<Vec2> loop, const std::vector<Vec2>& piece, double sliver, std::vector<Fragment>& out) {
+  for (std::size_t i = 0, k = piece.size(); i < k; ++i) {
+    const Vec2 &a = piece[i], &b = piece[(i + 1) % k];
+    std::vector<Vec2> outside = clip_left(loop, b, a);
+    if (outside.size() >= 3 && std::abs(signed_area(outside)) > sliver) out.push_back(make_fragment(std::move(outside)));
+    loop = clip_left(loop, a, b);
+    if (loop.size() < 3 || std::abs(signed_area(loop)) <= sliver) return;
+  }
+}
+
+/// The light as convex fragments: itself when convex and counter-clockwise,
+/// else its triangles.
+std::vector<Fragment> light_fragments(const std::vector<Vec2>& light2) {
+  if (convex_ccw(light2)) return {make_fragment(light2)};
+  std::vector<Fragment> out;
+  for (const auto& t : triangulate_polygon_2d(light2)) {
+    std::vector<Vec2> tri{light2[std::size_t(t[0])], light2[std::size_t(t[1])], light2[std::size_t(t[2])]};
+    if (signed_area(tri) < 0) std::swap(tri[1], tri[2]);
+    out.push_back(make_fragment(std::move(tri)));
+  }
+  return out;
+}
+
+/// The light minus the union of the pieces, as disjoint convex fragments:
+/// each piece in turn (largest first, so that most fragments are consumed
+/// early) removes itself from every fragment its box meets. A tiling of the
+/// light by the pieces (the facets of a tessellated object) costs a split
+/// per edge, where inclusion–exclusion over overlapping pieces grows as 2^k.
+/// The factor is additive over the fragments (Lambert's formula per loop).
+/// Unions cut into more than `kBudget` fragments go to the exact Boolean
+/// operations instead.
+VisibleLight subtract_pieces(const std::vector<Piece>& pieces, const std::vector<Vec2>& light2, const Evaluator& ev) {
+  constexpr std::size_t kBudget = 8192;
+  std::vector<std::pair<double, std::vector<Vec2>>> hulls;
   for (const Piece& piece : pieces) {
     std::vector<Vec2> hull;
     for (const auto& q : piece.hull) hull.push_back({q.x(), q.y()});
-    std::vector<Vec2> cut = intersect_convex(light2, hull);
-    if (cut.size() < 3 || std::abs(signed_area(cut)) <= ev.area_tol) continue;
-    hit.push_back(&piece);
-    cuts.push_back(std::move(cut));
+    hulls.emplace_back(signed_area(hull), std::move(hull));
   }
-  if (hit.empty()) return {ev.unoccluded, 2};
-  bool within = true;
-  for (std::size_t i = 0; i < cuts.size() && within; ++i) {
-    ++u.terms;
-    u.area += ev.to_world(cuts[i], loop);
-    u.factor += ev.factor(loop);
-    within = add_intersections(cuts, i + 1, cuts[i], 1.0, ev, kBudget, u);
+  std::stable_sort(hulls.begin(), hulls.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+  std::vector<Fragment> visible = light_fragments(light2), next;
+  for (std::size_t h = 0; h < hulls.size() && !visible.empty(); ++h) {
+    const Fragment cut = make_fragment(hulls[h].second);
+    next.clear();
+    for (Fragment& f : visible) {
+      if (f.box.apart(cut.box)) next.push_back(std::move(f));
+      else add_outside(std::move(f.loop), cut.loop, ev.sliver, next);
+    }
+    std::swap(visible, next);
+    if (visible.size() > kBudget) return subtract(exact_blockers(pieces), light2, ev);
   }
-  if (within) return ev.result(ev.light_area - u.area, ev.unoccluded - u.factor);
-  std::vector<ExactPolygon> blockers;
-  for (const Piece* piece : hit) blockers.push_back(exact_polygon(*piece));
-  return subtract(blockers, light2, ev);
+  double area = 0, factor = 0;
+  std::vector<Vec3> loop;
+  for (const Fragment& f : visible) {
+    area += ev.to_world(f.loop, loop);
+    factor += ev.factor(loop);
+  }
+  return ev.result(area, factor);
 }
 
 double perimeter(const std::vector<Vec2>& poly) {
@@ -450,11 +471,8 @@ VisibleLight visible_light_factor(const Scene& scene, const Vec3& p, const Vec3&
   for (const Piece& piece : pieces)
     if (covers(piece, light2)) return {0, 0};
 
-  const Evaluator ev{proj.frame(), p, n, L.normal, unoccluded, area_tol, std::abs(signed_area(light2))};
-  if (convex_ccw(light2)) return subtract_from_convex(pieces, light2, ev);
-  std::vector<ExactPolygon> blockers;
-  for (const Piece& piece : pieces) blockers.push_back(exact_polygon(piece));
-  return subtract(blockers, light2, ev);
+  const Evaluator ev{proj.frame(), p, n, L.normal, unoccluded, area_tol, area_tol / 64, std::abs(signed_area(light2))};
+  return subtract_pieces(pieces, light2, ev);
 }
 
 }  // namespace penumbra

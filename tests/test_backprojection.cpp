@@ -116,9 +116,10 @@ Estimate monte_carlo(const LitScene& s, const Vec3& p, const Vec3& n, int sample
   return est;
 }
 
-void expect_matches_monte_carlo(const LitScene& s, const Vec3& p, const Vec3& n, std::uint64_t seed) {
+void expect_matches_monte_carlo(const LitScene& s, const Vec3& p, const Vec3& n, std::uint64_t seed,
+                                int samples = 1000000) {
   const VisibleLight v = visible(s, p, n);
-  const Estimate mc = monte_carlo(s, p, n, 1000000, seed);
+  const Estimate mc = monte_carlo(s, p, n, samples, seed);
   EXPECT_NEAR(v.factor, mc.mean, 4 * mc.sigma + 1e-12) << "p = " << p << ", n = " << n;
   if (mc.seen > 0) {
     EXPECT_NE(v.visibility_class, 0) << "p = " << p;
@@ -422,6 +423,58 @@ TEST(Backprojection, ExactlyAlignedOccludersOnAGrid) {
     EXPECT_NEAR(v.factor, truth, 1e-12 + 1e-11 * truth) << "p = " << p;
     EXPECT_EQ(v.visibility_class, seen == 0 ? 0 : seen == 64 ? 2 : 1) << "p = " << p;
   }
+}
+
+// --- (g2) many pieces over one another ---------------------------------------------------
+
+/// The rectangle [x0, x1] x [y0, y1] at height z as 2 * cells^2 triangles of a grid.
+std::vector<Loop> tiled_rect(double x0, double x1, double y0, double y1, double z, int cells) {
+  std::vector<Loop> out;
+  auto at = [&](int i, int j) { return Vec3{x0 + (x1 - x0) * i / cells, y0 + (y1 - y0) * j / cells, z}; };
+  for (int i = 0; i < cells; ++i)
+    for (int j = 0; j < cells; ++j) {
+      out.push_back({at(i, j), at(i + 1, j), at(i + 1, j + 1)});
+      out.push_back({at(i, j), at(i + 1, j + 1), at(i, j + 1)});
+    }
+  return out;
+}
+
+TEST(Backprojection, TwoTiledOccludersOverOneAnother) {
+  // Two rectangles, each tiled by 800 triangles, at heights 0.5 and 0.25,
+  // whose shadows on the light overlap in part: 1,600 pieces sharing edges
+  // and lying over one another. What is seen is the light minus the union
+  // of the two rectangles' shadows, by hand: light - A' - B' + (A' n B').
+  const Vec3 p{0.03, -0.02, 0};
+  const double a[4] = {-0.4, 0.2, -0.3, 0.3}, b[4] = {-0.1, 0.45, -0.45, 0.1};
+  auto preimage = [&](const double* r, double h) {
+    return tiled_rect(p.x + (r[0] - p.x) * h, p.x + (r[1] - p.x) * h, p.y + (r[2] - p.y) * h, p.y + (r[3] - p.y) * h,
+                      h, 20);
+  };
+  std::vector<Loop> occ = preimage(a, 0.5);
+  for (Loop& t : preimage(b, 0.25)) occ.push_back(std::move(t));
+  const LitScene s = make_setup(square_light(0, 0, 1, 1), occ);
+  for (const Vec3 n : {kUp, normalize(Vec3{-0.3, 0.4, 1})}) {
+    const double truth = plain(s, p, n) - region_factor(s, p, n, rect(a[0], a[1], a[2], a[3], 1)) -
+                         region_factor(s, p, n, rect(b[0], b[1], b[2], b[3], 1)) +
+                         region_factor(s, p, n, rect(b[0], a[1], a[2], b[3], 1));
+    const VisibleLight v = visible(s, p, n);
+    EXPECT_NEAR(v.factor, truth, 1e-10 * truth) << "n = " << n;
+    EXPECT_EQ(v.visibility_class, 1);
+  }
+}
+
+TEST(Backprojection, TessellatedSphereMatchesMonteCarlo) {
+  // 528 triangles whose front and back halves project over each other: an
+  // umbra under the sphere, penumbra around it, and a point that sees the
+  // whole light past the sphere's side.
+  const LitScene s = make_setup(square_light(0, 0, 1, 0.6), test::uv_sphere({0, 0, 0.5}, 0.2, 12, 24));
+  ASSERT_EQ(s.occluders.size(), 528u);
+  EXPECT_EQ(visible(s, {0, 0, 0}, kUp).visibility_class, 0);
+  for (const Vec3 p : {Vec3{0.22, 0.1, 0}, Vec3{0.38, -0.25, 0}, Vec3{-0.1, 0.3, 0}})
+    expect_matches_monte_carlo(s, p, kUp, 500, 200000);
+  const VisibleLight far = visible(s, {1.5, 1.5, 0}, kUp);
+  EXPECT_EQ(far.visibility_class, 2);
+  EXPECT_EQ(far.factor, plain(s, {1.5, 1.5, 0}, kUp));
 }
 
 // --- (h) scale invariance --------------------------------------------------------------

@@ -1,5 +1,5 @@
 // Scenes built in code: polygons from vertex lists, boxes, horizontal quads,
-// moved or scaled copies, random unit vectors.
+// tessellated spheres, moved or scaled copies, random unit vectors.
 #pragma once
 
 #include <algorithm>
@@ -70,6 +70,22 @@ inline Scene transformed(Scene s, double scale, const Vec3& offset) {
   }
   s.finalize();
   return s;
+}
+
+/// A closed UV sphere (centre c, radius r, z the polar axis) as outward
+/// triangles: rings x segments quads, the polar ones as single triangles.
+inline std::vector<std::vector<Vec3>> uv_sphere(const Vec3& c, double r, int rings, int segments) {
+  auto at = [&](int i, int j) {
+    const double th = kPi * i / rings, ph = 2 * kPi * j / segments;
+    return c + Vec3{std::sin(th) * std::cos(ph), std::sin(th) * std::sin(ph), std::cos(th)} * r;
+  };
+  std::vector<std::vector<Vec3>> out;
+  for (int i = 0; i < rings; ++i)
+    for (int j = 0; j < segments; ++j) {
+      if (i > 0) out.push_back({at(i, j), at(i + 1, j), at(i, j + 1)});
+      if (i + 1 < rings) out.push_back({at(i, j + 1), at(i + 1, j), at(i + 1, j + 1)});
+    }
+  return out;
 }
 
 /// A uniformly distributed unit vector (Archimedes: z uniform in [-1, 1]).

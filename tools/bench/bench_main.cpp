@@ -135,6 +135,32 @@ void BM_VisiblePartOfLightTwoOccluders(benchmark::State& state) {
 }
 BENCHMARK(BM_VisiblePartOfLightTwoOccluders)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMicrosecond);
 
+/// Visible part of a 0.6 m square light at z = 1 over a 60 x 60 grid of
+/// floor points ([-0.6, 0.6]^2: umbra, penumbra, lit) under a closed UV
+/// sphere of state.range(0) rings x 2 range(0) segments (r = 0.2 at
+/// z = 0.5): hundreds of pieces whose front and back halves overlap.
+void BM_VisiblePartOfLightSphere(benchmark::State& state) {
+  const int rings = int(state.range(0));
+  test::SceneBuilder b;
+  const int white = b.material("white", {0.5f, 0.5f, 0.5f});
+  const int lamp = b.material("lamp", {0, 0, 0}, {1, 1, 1});
+  b.polygon(rect(-2, 2, -2, 2, 0, false), white);
+  b.polygon(rect(-0.3, 0.3, -0.3, 0.3, 1, true), lamp);
+  for (auto& t : test::uv_sphere({0, 0, 0.5}, 0.2, rings, 2 * rings)) b.polygon(std::move(t), white);
+  const Scene scene = b.build();
+  std::vector<int> occluders;
+  for (int k = 2; k < int(scene.polygons.size()); ++k) occluders.push_back(k);
+  std::vector<Vec3> pts;
+  for (int i = 0; i < 60; ++i)
+    for (int j = 0; j < 60; ++j) pts.push_back({-0.6 + 1.2 * i / 60, -0.6 + 1.2 * j / 60, 0});
+  std::size_t i = 0;
+  for (auto _ : state)
+    benchmark::DoNotOptimize(visible_light_factor(scene, pts[i++ % pts.size()], {0, 0, 1}, 1, occluders).factor);
+  state.SetItemsProcessed(state.iterations());
+  state.counters["triangles"] = double(occluders.size());
+}
+BENCHMARK(BM_VisiblePartOfLightSphere)->Arg(8)->Arg(16)->Arg(32)->Unit(benchmark::kMicrosecond);
+
 /// A VE wedge (light vertex x occluder edge) traced onto a receiver: the
 /// wedge plane, its region, and the clipped trace.
 void BM_WedgePlaneTrace(benchmark::State& state) {
