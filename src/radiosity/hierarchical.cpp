@@ -895,19 +895,26 @@ double far_factor(const Vec3& x, const Vec3& n, const Node& source, const Vec3& 
   return sum * source.area / (3 * kPi);
 }
 
-/// What the point x (normal n) gathers through link l from `source` (the
+/// One source element as a display point sees it through a link.
+struct Term {
+  const Node* source;
+  const Link* link;
+  double factor;  // unoccluded, from the point
+  bool rays;      // the point casts rays of its own (else: the link's visibility)
+};
+
+/// The terms of the point x (normal n) through link l from `source` (the
 /// link's source or one of its descendants). A point closer to the source
 /// than its size sees its radiosity vary across it (the floor darkening
 /// toward a box's foot, seen from just above the foot): where the source
 /// has children, their own radiosities are gathered instead, down to the
 /// finest elements the hierarchy made there.
-RgbD gather_source(const Context& c, const Vec3& x, const Vec3& n, const Node& source, const Link& l,
-                   std::uint64_t id) {
+void add_terms(const Context& c, const Vec3& x, const Vec3& n, const Node& source, const Link& l,
+               std::vector<Term>& out) {
   const double d = distance(x, source.centroid);
   if (!source.leaf() && d < 2 * source.radius) {
-    RgbD sum;
-    for (const auto& k : source.children()) sum += gather_source(c, x, n, *k, l, id);
-    return sum;
+    for (const auto& k : source.children()) add_terms(c, x, n, *k, l, out);
+    return;
   }
   // Beyond 8 of its radii a source is far: its factor by the quadrature
   // rule, and where the link's rays all got through (or none did) the
@@ -918,11 +925,41 @@ RgbD gather_source(const Context& c, const Vec3& x, const Vec3& n, const Node& s
   const bool far = d > 8 * source.radius;
   const double f = far ? far_factor(x, n, source, c.normal(source))
                        : point_front_form_factor(x, n, source.corner, c.normal(source));
-  if (!(f > 0)) return {};
+  if (!(f > 0)) return;
   const bool settled = far && (l.visibility == 0 || l.visibility == 1);
-  const double vis = l.occludable && !settled ? point_visibility(c, x, n, source, hash_ids(id, source.key, 0x7e47))
-                                              : l.visibility;
-  return source.reflected * (f * vis);
+  out.push_back({&source, &l, f, l.occludable && !settled});
+}
+
+/// The share of a point's indirect light that the terms too weak to cast
+/// rays of their own may carry together: such a term takes its link's
+/// visibility, which can be wrong by at most the term's whole unoccluded
+/// share, so the point's value moves by at most this fraction (in practice
+/// far less: a link's rays and the point's mostly agree).
+constexpr double kReusedShare = 0.01;
+
+/// Takes the rays away from the weakest terms (by their unoccluded F B at
+/// the point) while together they carry at most kReusedShare of the point's
+/// estimated indirect irradiance in every channel (`from_clusters` plus
+/// every term at its link's visibility). Most terms of a fine element are weak: on a
+/// 1,000-polygon room of boxes they cast 2/3 of the display gather's rays.
+void reuse_weak_visibility(std::vector<Term>& terms, const RgbD& from_clusters) {
+  thread_local std::vector<std::pair<double, std::size_t>> weak;
+  weak.clear();
+  RgbD total = from_clusters;
+  for (std::size_t i = 0; i < terms.size(); ++i) {
+    const RgbD e = terms[i].source->reflected * terms[i].factor;
+    total += e * terms[i].link->visibility;
+    if (terms[i].rays) weak.emplace_back(e.max(), i);
+  }
+  std::sort(weak.begin(), weak.end());
+  RgbD reused;
+  for (const auto& [e, i] : weak) {
+    reused += terms[i].source->reflected * terms[i].factor;
+    if (!(reused.r <= kReusedShare * total.r && reused.g <= kReusedShare * total.g &&
+          reused.b <= kReusedShare * total.b))
+      return;
+    terms[i].rays = false;
+  }
 }
 
 /// Indirect irradiance at the point x of polygon p, from the links of the
@@ -940,8 +977,16 @@ RgbD gather_point(const Context& c, const Hierarchy& h, int p, Vec3 x, std::uint
   // closure of a room (a furnace corner gets 0.984 instead of 1).
   x = x + (leaf->centroid - x) * 1e-6;
   RgbD hi = gather_clusters(*leaf, x, nrm);
+  thread_local std::vector<Term> terms;
+  terms.clear();
   for (const Node* n = leaf; n; n = n->parent)
-    for (const Link& l : n->links) hi += gather_source(c, x, nrm, *l.source, l, id);
+    for (const Link& l : n->links) add_terms(c, x, nrm, *l.source, l, terms);
+  reuse_weak_visibility(terms, hi);
+  for (const Term& t : terms) {
+    const double vis =
+        t.rays ? point_visibility(c, x, nrm, *t.source, hash_ids(id, t.source->key, 0x7e47)) : t.link->visibility;
+    hi += t.source->reflected * (t.factor * vis);
+  }
   return hi;
 }
 
