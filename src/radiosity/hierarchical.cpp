@@ -303,13 +303,27 @@ void init_node(Context& c, Node& n) {
   c.nodes.fetch_add(1, std::memory_order_relaxed);
 }
 
+/// An element longer than this many times a contacting polygon's size is
+/// bisected rather than cut by its plane: cuts of large elements by the
+/// planes of small boxes leave strips across the whole floor, each cut again
+/// by the next box, and slivers metres long gather hundreds of links (a
+/// room of 1,000 box polygons: 4.2 M links without the rule, 2.9 M with 8,
+/// 2.0 M with 2). Below 8 the elements along a foot come out shaped so that
+/// the contact band of box_on_floor moves (worst 8 x 8 block 4.6 -> 5.4 %);
+/// at 8 the Cornell box and box_on_floor images do not change (the table
+/// room's 8 x 8 block error goes 0.96 -> 0.95 %).
+constexpr double kCutScale = 8;
+
 /// The first contact plane of n's polygon that n straddles where the
-/// contacting polygon stands (their bounds meet), or null. Away from it the
-/// plane divides nothing: the light on either side is the same.
+/// contacting polygon stands (their bounds meet), or null; planes of
+/// polygons much smaller than n wait until bisection brings n near their
+/// size. Away from the contacting polygon the plane divides nothing: the
+/// light on either side is the same.
 const Plane* straddled_contact(const Context& c, const Node& n) {
   const Bounds3 box = bounds_of(n);
   for (int other : c.contacts[std::size_t(n.polygon)]) {
     const ScenePolygon& o = c.scene.polygons[std::size_t(other)];
+    if (n.longest > kCutScale * length(o.bounds.diagonal())) continue;
     if (o.bounds.overlaps(box, c.plane_tolerance) && straddles(n.corner, o.plane, c.plane_tolerance)) return &o.plane;
   }
   return nullptr;
@@ -353,6 +367,7 @@ void split(Context& c, Node& n) {
     n.split_done.store(true, std::memory_order_release);
   });
 }
+
 
 Vec3 random_point(const Node& n, Rng& rng) {
   const double su = std::sqrt(rng.uniform()), v = rng.uniform();
