@@ -651,5 +651,47 @@ TEST(PointLightFactor, HalfOccluded) {
             point_light_factor(kFloorPoint, kUp, s.light, *s.vis, kSamples, 5));
 }
 
+// ---- quadrature factor of a far triangle ---------------------------------------------
+
+/// The worst relative error of far_triangle_form_factor against the exact
+/// factor over random triangles of size R (every corner within R of the
+/// centroid) at distance k R in random directions, wholly in front of the
+/// point and facing it.
+double worst_far_error(double k, std::uint64_t seed) {
+  Rng rng(seed);
+  double worst = 0;
+  for (int trial = 0; trial < 4000; ++trial) {
+    const Vec3 n = random_unit(rng);
+    Vec3 dir = random_unit(rng);
+    if (dot(dir, n) < 0) dir = -dir;
+    const Vec3 c = dir * k;  // R = 1
+    std::array<Vec3, 3> tri;
+    for (Vec3& v : tri) v = c + random_unit(rng) * std::sqrt(rng.uniform());
+    Vec3 m = cross(tri[1] - tri[0], tri[2] - tri[0]);
+    if (length(m) < 0.05) continue;  // a needle: no area to speak of
+    m = normalize(m);
+    if (dot(m, c) > 0) {
+      std::swap(tri[1], tri[2]);
+      m = -m;
+    }
+    bool in_front = true;
+    for (const Vec3& v : tri) in_front = in_front && dot(n, v) > 0 && dot(m, v) < 0;
+    if (!in_front) continue;
+    const double exact = point_front_form_factor({0, 0, 0}, n, tri, m);
+    const double quad = far_triangle_form_factor({0, 0, 0}, n, tri, m);
+    worst = std::max(worst, std::abs(quad - exact) / exact);
+  }
+  return worst;
+}
+
+TEST(FarTriangleFormFactor, ErrorFallsWithDistanceAsTheRuleSays) {
+  // Degree 5: the error falls as (R/d)^6, 64 times per doubling in the limit.
+  const double at2 = worst_far_error(2, 12), at4 = worst_far_error(4, 12), at8 = worst_far_error(8, 12);
+  std::printf("far factor, worst relative error at 2, 4, 8 R: %.2e, %.2e, %.2e\n", at2, at4, at8);
+  EXPECT_LT(at4, 1.5e-4);
+  EXPECT_GT(at4 / at8, 16.0);
+  EXPECT_GT(at2 / at4, 8.0);
+}
+
 }  // namespace
 }  // namespace penumbra

@@ -16,6 +16,7 @@
 // by edge (edge_term()).
 #include "radiosity/form_factor.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <vector>
@@ -190,6 +191,24 @@ double point_polygon_form_factor(const Vec3& p, const Vec3& n, std::span<const V
   const Vec3 un = normalize(n), m = normalize(newell_normal(poly));
   if (length2(un) == 0 || length2(m) == 0) return 0;  // no receiver / zero-area polygon
   return contour_factor(p, un, poly, m, length_tolerance(p, poly));
+}
+
+double far_triangle_form_factor(const Vec3& p, const Vec3& n, const std::array<Vec3, 3>& tri, const Vec3& tri_normal) {
+  // Radon's rule: the centroid (weight 9/40) and two orbits of three points
+  // (a, b, b) in barycentric coordinates, b = (6 -+ sqrt 15) / 21.
+  static constexpr double kS = 3.872983346207417;  // sqrt(15)
+  struct Orbit { double a, b, w; };
+  static constexpr Orbit kOrbits[2] = {{1 - 2 * (6 - kS) / 21, (6 - kS) / 21, (155 - kS) / 1200},
+                                       {1 - 2 * (6 + kS) / 21, (6 + kS) / 21, (155 + kS) / 1200}};
+  const auto kernel = [&](const Vec3& y) {
+    const Vec3 d = y - p;
+    const double r2 = dot(d, d);
+    return r2 > 0 ? std::max(0.0, dot(n, d)) * std::max(0.0, -dot(tri_normal, d)) / (r2 * r2) : 0.0;
+  };
+  double sum = 0.225 * kernel((tri[0] + tri[1] + tri[2]) / 3.0);
+  for (const Orbit& o : kOrbits)
+    for (std::size_t k = 0; k < 3; ++k) sum += o.w * kernel(tri[k] * o.a + tri[(k + 1) % 3] * o.b + tri[(k + 2) % 3] * o.b);
+  return sum * 0.5 * length(cross(tri[1] - tri[0], tri[2] - tri[0])) / kPi;
 }
 
 double point_front_form_factor(const Vec3& p, const Vec3& n, std::span<const Vec3> poly,

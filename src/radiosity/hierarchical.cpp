@@ -891,25 +891,6 @@ int sweep(const Context& c, Hierarchy& h, int bounces, double stop, double& resi
   return solve(c, h, -1, stop, residual);
 }
 
-/// The point-to-triangle factor of a source at least 8 of its radii away, by
-/// the degree-2 rule with three interior points (Strang & Fix) applied to
-/// the differential kernel cos cos / (pi r^2): its relative error falls as
-/// (radius / distance)^3, about 2e-4 at 8 radii over random orientations
-/// (against a 60 x 60 subdivision), at a fraction of the exact contour
-/// integral's cost.
-double far_factor(const Vec3& x, const Vec3& n, const Node& source, const Vec3& ns) {
-  static constexpr double kA = 2.0 / 3.0, kB = 1.0 / 6.0;
-  double sum = 0;
-  for (int k = 0; k < 3; ++k) {
-    const Vec3 y = source.corner[std::size_t(k)] * kA + source.corner[std::size_t((k + 1) % 3)] * kB +
-                   source.corner[std::size_t((k + 2) % 3)] * kB;
-    const Vec3 d = y - x;
-    const double r2 = dot(d, d);
-    sum += std::max(0.0, dot(n, d)) * std::max(0.0, -dot(ns, d)) / (r2 * r2);
-  }
-  return sum * source.area / (3 * kPi);
-}
-
 /// One source element as a display point sees it through a link.
 struct Term {
   const Node* source;
@@ -931,15 +912,16 @@ void add_terms(const Context& c, const Vec3& x, const Vec3& n, const Node& sourc
     for (const auto& k : source.children()) add_terms(c, x, n, *k, l, out);
     return;
   }
-  // Beyond 8 of its radii a source is far: its factor by the quadrature
-  // rule, and where the link's rays all got through (or none did) the
-  // point takes the link's visibility; nearer, or where the link is partly
-  // blocked, the point casts rays of its own (reusing the link's value at
-  // every distance lets a shadow edge of the Cornell box's blocks through:
-  // 13 % worst 8 x 8 block against 5 %).
+  // Beyond 4 of its radii the source's factor is Radon's quadrature rule
+  // (within 7e-5 there), nearer the exact contour integral. Beyond 8 radii
+  // a source is far: where the link's rays all got through (or none did)
+  // the point takes the link's visibility; nearer, or where the link is
+  // partly blocked, the point casts rays of its own (reusing the link's
+  // value at every distance lets a shadow edge of the Cornell box's blocks
+  // through: 13 % worst 8 x 8 block against 5 %).
   const bool far = d > 8 * source.radius;
-  const double f = far ? far_factor(x, n, source, c.normal(source))
-                       : point_front_form_factor(x, n, source.corner, c.normal(source));
+  const double f = d > 4 * source.radius ? far_triangle_form_factor(x, n, source.corner, c.normal(source))
+                                         : point_front_form_factor(x, n, source.corner, c.normal(source));
   if (!(f > 0)) return;
   const bool settled = far && (l.visibility == 0 || l.visibility == 1);
   out.push_back({&source, &l, f, l.occludable && !settled});
