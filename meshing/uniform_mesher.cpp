@@ -98,11 +98,16 @@ Mesh mesh_polygons(const Scene& scene, ConformingBoundary& cb,
       parts[p] = mesh_one(scene, cb, todo[k], constraints_of(todo[k]), opt, refine ? nullptr : &previous);
       if (rounds == 1) progress.advance();
     });
-    // Serial and in polygon order, so the result is the same at any thread count.
+    // Serial and in polygon order, so the result is the same at any thread
+    // count. A polygon's own Steiner points are already in its mesh, at
+    // exactly the coordinates recorded: only the polygons across the edge
+    // need them (redoing the polygon itself tripled the rounds of the
+    // largest one, a floor under a thousand boxes).
     std::set<int> again;
     for (int p : todo)
       for (const Vec3& s : parts[std::size_t(p)].boundary_steiner)
-        for (int q : cb.add_point(s)) again.insert(q);
+        for (int q : cb.add_point(s))
+          if (q != p) again.insert(q);
     todo.assign(again.begin(), again.end());
   }
   progress.done();
