@@ -171,6 +171,7 @@ class Builder {
   explicit Builder(const PolygonCdtInput& in) : in_(in) {}
 
   PolygonCdtOutput run() {
+    sort_boundary();
     insert_input();
     if (in_.max_edge > 0) refine();
     mark_domain(cdt_);
@@ -219,17 +220,41 @@ class Builder {
     }
   }
 
-  /// A constraint end near a boundary point becomes that point exactly.
+  /// A constraint end near a boundary point becomes that point exactly: the
+  /// first in boundary order within the snap tolerance, found in a window of
+  /// the boundary points sorted along their widest axis (a scan of every
+  /// boundary point per end cost 15 % of meshing a floor with thousands).
   Vec3 snap(const Vec3& p) const {
-    for (const Vec3& q : in_.boundary)
-      if (distance(p, q) <= in_.snap_tolerance) return q;
-    return p;
+    const double tol = in_.snap_tolerance, x = p[axis_];
+    const auto first = std::lower_bound(by_axis_.begin(), by_axis_.end(), x - tol,
+                                        [&](int i, double v) { return in_.boundary[std::size_t(i)][axis_] < v; });
+    int best = -1;
+    for (auto it = first; it != by_axis_.end() && in_.boundary[std::size_t(*it)][axis_] <= x + tol; ++it)
+      if (distance(p, in_.boundary[std::size_t(*it)]) <= tol && (best < 0 || *it < best)) best = *it;
+    return best >= 0 ? in_.boundary[std::size_t(best)] : p;
   }
 
+  void sort_boundary() {
+    Vec3 lo{HUGE_VAL, HUGE_VAL, HUGE_VAL}, hi = -lo;
+    for (const Vec3& q : in_.boundary) lo = min(lo, q), hi = max(hi, q);
+    const Vec3 ext = hi - lo;
+    axis_ = ext.x >= ext.y && ext.x >= ext.z ? 0 : ext.y >= ext.z ? 1 : 2;
+    by_axis_.resize(in_.boundary.size());
+    for (std::size_t i = 0; i < by_axis_.size(); ++i) by_axis_[i] = int(i);
+    std::stable_sort(by_axis_.begin(), by_axis_.end(),
+                     [&](int a, int b) { return in_.boundary[std::size_t(a)][axis_] < in_.boundary[std::size_t(b)][axis_]; });
+  }
+
+  /// Each point is located by a walk from the face of the one inserted
+  /// before it (the input comes in runs along the boundary, the traces and
+  /// the adaptive passes' triangles; the order, and so the triangulation,
+  /// stays the input's): a walk from an arbitrary face costs O(sqrt n) per
+  /// point, 60 % of the meshing time of a floor with a million vertices.
   Vertex insert_point(const Vec3& p, int boundary_index) {
     const Vec2 q = in_.frame.to_local(p);
     if (boundary_index >= 0) loop_.push_back(q);
-    const Vertex v = cdt_.insert(to_cgal(q));
+    const Vertex v = cdt_.insert(to_cgal(q), hint());
+    last_ = v;
     if (boundary_index >= 0) v->info().boundary = boundary_index;
     return v;
   }
@@ -370,6 +395,12 @@ class Builder {
   const PolygonCdtInput& in_;
   CDT cdt_;
   std::vector<Vec2> loop_;
+  /// The last inserted vertex: its face, current when asked (inserting a
+  /// constraint flips faces away), is where the next walk starts.
+  Vertex last_;
+  Face hint() const { return last_ == Vertex() ? Face() : last_->face(); }
+  int axis_ = 0;               // the boundary's widest axis
+  std::vector<int> by_axis_;   // boundary point indices sorted along it
   bool truncated_ = false;
   std::map<CDT::Constraint_id, std::uint8_t> kind_;
   PolygonCdtOutput out_;
