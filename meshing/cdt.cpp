@@ -13,6 +13,7 @@
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/Triangulation_vertex_base_with_info_2.h>
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 
@@ -172,6 +173,7 @@ class Builder {
 
   PolygonCdtOutput run() {
     sort_boundary();
+    make_hint_grid();
     insert_input();
     if (in_.max_edge > 0) refine();
     mark_domain(cdt_);
@@ -245,18 +247,47 @@ class Builder {
                      [&](int a, int b) { return in_.boundary[std::size_t(a)][axis_] < in_.boundary[std::size_t(b)][axis_]; });
   }
 
-  /// Each point is located by a walk from the face of the one inserted
-  /// before it (the input comes in runs along the boundary, the traces and
-  /// the adaptive passes' triangles; the order, and so the triangulation,
-  /// stays the input's): a walk from an arbitrary face costs O(sqrt n) per
-  /// point, 60 % of the meshing time of a floor with a million vertices.
+  /// Each point is located by a walk from a vertex near it (its hint-grid
+  /// cell's last, else the last inserted); the order of insertion, and so
+  /// the triangulation, stays the input's. A walk from an arbitrary face
+  /// costs O(sqrt n) per point: 60 % of the meshing time of a floor with a
+  /// million vertices.
   Vertex insert_point(const Vec3& p, int boundary_index) {
     const Vec2 q = in_.frame.to_local(p);
     if (boundary_index >= 0) loop_.push_back(q);
-    const Vertex v = cdt_.insert(to_cgal(q), hint());
-    last_ = v;
+    Vertex& cell = hint_cells_[hint_cell(q)];
+    const Vertex v = cdt_.insert(to_cgal(q), hint(cell));
+    last_ = cell = v;
     if (boundary_index >= 0) v->info().boundary = boundary_index;
     return v;
+  }
+
+  /// A grid of about one cell per 16 input points over the polygon's box
+  /// in its plane, each cell holding the last vertex inserted in it: the
+  /// walk for a point starts there, so it is short in whatever order the
+  /// input comes (the adaptive passes' points follow the previous mesh's
+  /// triangle order, which jumps about).
+  void make_hint_grid() {
+    hint_lo_ = {HUGE_VAL, HUGE_VAL};
+    Vec2 hi{-HUGE_VAL, -HUGE_VAL};
+    for (const Vec3& b : in_.boundary) {
+      const Vec2 q = in_.frame.to_local(b);
+      hint_lo_ = {std::min(hint_lo_.x, q.x), std::min(hint_lo_.y, q.y)};
+      hi = {std::max(hi.x, q.x), std::max(hi.y, q.y)};
+    }
+    const double points = double(in_.boundary.size() + in_.interior_points.size() + 2 * in_.constraints.size());
+    hint_side_ = std::clamp(int(std::sqrt(points / 16)), 1, 1024);
+    const double extent = std::max(hi.x - hint_lo_.x, hi.y - hint_lo_.y);
+    hint_scale_ = extent > 0 ? hint_side_ / extent : 0;
+    hint_cells_.assign(std::size_t(hint_side_) * std::size_t(hint_side_), Vertex());
+  }
+
+  std::size_t hint_cell(const Vec2& q) const {
+    auto index = [&](double v, double lo) {
+      const double t = (v - lo) * hint_scale_;
+      return std::size_t(std::clamp(std::isfinite(t) ? int(t) : 0, 0, hint_side_ - 1));
+    };
+    return index(q.y, hint_lo_.y) * std::size_t(hint_side_) + index(q.x, hint_lo_.x);
   }
 
   void insert_input() {
@@ -398,7 +429,14 @@ class Builder {
   /// The last inserted vertex: its face, current when asked (inserting a
   /// constraint flips faces away), is where the next walk starts.
   Vertex last_;
-  Face hint() const { return last_ == Vertex() ? Face() : last_->face(); }
+  Face hint(Vertex cell) const {
+    const Vertex from = cell != Vertex() ? cell : last_;
+    return from == Vertex() ? Face() : from->face();
+  }
+  Vec2 hint_lo_;
+  double hint_scale_ = 0;
+  int hint_side_ = 1;
+  std::vector<Vertex> hint_cells_;
   int axis_ = 0;               // the boundary's widest axis
   std::vector<int> by_axis_;   // boundary point indices sorted along it
   bool truncated_ = false;
