@@ -297,6 +297,7 @@ class Builder {
       const Vertex a = loop[i], b = loop[(i + 1) % loop.size()];
       if (a != b) kind_[cdt_.insert_constraint(a, b)] = kBoundary;
     }
+    file_boundary_edges();
     for (const Vec3& p : in_.interior_points)
       if (admissible(p)) insert_point(p, -1);
     for (const KindedSegment& s : in_.constraints) {
@@ -314,8 +315,33 @@ class Builder {
   bool admissible(const Vec3& p) const {
     if (!is_finite(p)) return false;
     const Vec2 q = in_.frame.to_local(p);
-    return std::isfinite(q.x) && std::isfinite(q.y) && point_in_polygon(loop_, q) &&
-           boundary_distance(loop_, q) > in_.snap_tolerance;
+    return std::isfinite(q.x) && std::isfinite(q.y) && point_in_polygon(loop_, q) && off_boundary(q);
+  }
+
+  /// Farther than the snap tolerance from every boundary edge. Only the
+  /// edges filed under q's hint-grid cell can be that close: each edge is
+  /// filed under every cell its box, grown by the tolerance, meets (a scan
+  /// of every edge per point cost 8 % of meshing the floor of a
+  /// 10,000-polygon room).
+  bool off_boundary(const Vec2& q) const {
+    for (const int e : edge_cells_[hint_cell(q)]) {
+      const std::size_t i = std::size_t(e), j = (i + 1) % loop_.size();
+      if (segment_distance(loop_[i], loop_[j], q) <= in_.snap_tolerance) return false;
+    }
+    return true;
+  }
+
+  void file_boundary_edges() {
+    edge_cells_.assign(hint_cells_.size(), {});
+    const double tol = in_.snap_tolerance;
+    for (std::size_t i = 0, k = loop_.size(); i < k; ++i) {
+      const Vec2 &a = loop_[i], &b = loop_[(i + 1) % k];
+      const std::size_t c0 = hint_cell({std::min(a.x, b.x) - tol, std::min(a.y, b.y) - tol});
+      const std::size_t c1 = hint_cell({std::max(a.x, b.x) + tol, std::max(a.y, b.y) + tol});
+      const std::size_t side = std::size_t(hint_side_);
+      for (std::size_t y = c0 / side; y <= c1 / side; ++y)
+        for (std::size_t x = c0 % side; x <= c1 % side; ++x) edge_cells_[y * side + x].push_back(int(i));
+    }
   }
 
   bool on_constraint(Vertex v) const {
@@ -437,6 +463,7 @@ class Builder {
   double hint_scale_ = 0;
   int hint_side_ = 1;
   std::vector<Vertex> hint_cells_;
+  std::vector<std::vector<int>> edge_cells_;  // boundary edges (index into loop_) by hint cell
   int axis_ = 0;               // the boundary's widest axis
   std::vector<int> by_axis_;   // boundary point indices sorted along it
   bool truncated_ = false;
