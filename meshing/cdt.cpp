@@ -172,7 +172,6 @@ class Builder {
   explicit Builder(const PolygonCdtInput& in) : in_(in) {}
 
   PolygonCdtOutput run() {
-    sort_boundary();
     make_hint_grid();
     insert_input();
     if (in_.max_edge > 0) refine();
@@ -223,28 +222,16 @@ class Builder {
   }
 
   /// A constraint end near a boundary point becomes that point exactly: the
-  /// first in boundary order within the snap tolerance, found in a window of
-  /// the boundary points sorted along their widest axis (a scan of every
-  /// boundary point per end cost 15 % of meshing a floor with thousands).
+  /// first in boundary order within the snap tolerance. Only ends of the
+  /// boundary edges filed under the end's hint-grid cell can be that close
+  /// (a scan of every boundary point per end cost 15 % of meshing a floor
+  /// with thousands).
   Vec3 snap(const Vec3& p) const {
-    const double tol = in_.snap_tolerance, x = p[axis_];
-    const auto first = std::lower_bound(by_axis_.begin(), by_axis_.end(), x - tol,
-                                        [&](int i, double v) { return in_.boundary[std::size_t(i)][axis_] < v; });
     int best = -1;
-    for (auto it = first; it != by_axis_.end() && in_.boundary[std::size_t(*it)][axis_] <= x + tol; ++it)
-      if (distance(p, in_.boundary[std::size_t(*it)]) <= tol && (best < 0 || *it < best)) best = *it;
+    for (const int e : edge_cells_[hint_cell(in_.frame.to_local(p))])
+      for (const int i : {e, int((std::size_t(e) + 1) % loop_.size())})
+        if (distance(p, in_.boundary[std::size_t(i)]) <= in_.snap_tolerance && (best < 0 || i < best)) best = i;
     return best >= 0 ? in_.boundary[std::size_t(best)] : p;
-  }
-
-  void sort_boundary() {
-    Vec3 lo{HUGE_VAL, HUGE_VAL, HUGE_VAL}, hi = -lo;
-    for (const Vec3& q : in_.boundary) lo = min(lo, q), hi = max(hi, q);
-    const Vec3 ext = hi - lo;
-    axis_ = ext.x >= ext.y && ext.x >= ext.z ? 0 : ext.y >= ext.z ? 1 : 2;
-    by_axis_.resize(in_.boundary.size());
-    for (std::size_t i = 0; i < by_axis_.size(); ++i) by_axis_[i] = int(i);
-    std::stable_sort(by_axis_.begin(), by_axis_.end(),
-                     [&](int a, int b) { return in_.boundary[std::size_t(a)][axis_] < in_.boundary[std::size_t(b)][axis_]; });
   }
 
   /// Each point is located by a walk from a vertex near it (its hint-grid
@@ -319,10 +306,9 @@ class Builder {
   }
 
   /// Farther than the snap tolerance from every boundary edge. Only the
-  /// edges filed under q's hint-grid cell can be that close: each edge is
-  /// filed under every cell its box, grown by the tolerance, meets (a scan
-  /// of every edge per point cost 8 % of meshing the floor of a
-  /// 10,000-polygon room).
+  /// edges filed under q's hint-grid cell can be that close (a scan of
+  /// every edge per point cost 8 % of meshing the floor of a 10,000-polygon
+  /// room).
   bool off_boundary(const Vec2& q) const {
     for (const int e : edge_cells_[hint_cell(q)]) {
       const std::size_t i = std::size_t(e), j = (i + 1) % loop_.size();
@@ -331,6 +317,10 @@ class Builder {
     return true;
   }
 
+  /// Files each boundary edge (loop_[i] to loop_[i + 1]; loop_ holds the
+  /// boundary points in order) under every hint cell its box, grown by the
+  /// snap tolerance, meets: whatever lies within the tolerance of the edge
+  /// or of its ends finds it in its own cell.
   void file_boundary_edges() {
     edge_cells_.assign(hint_cells_.size(), {});
     const double tol = in_.snap_tolerance;
@@ -464,8 +454,6 @@ class Builder {
   int hint_side_ = 1;
   std::vector<Vertex> hint_cells_;
   std::vector<std::vector<int>> edge_cells_;  // boundary edges (index into loop_) by hint cell
-  int axis_ = 0;               // the boundary's widest axis
-  std::vector<int> by_axis_;   // boundary point indices sorted along it
   bool truncated_ = false;
   std::map<CDT::Constraint_id, std::uint8_t> kind_;
   PolygonCdtOutput out_;

@@ -2,6 +2,7 @@
 // their kinds through refinement, and D0 edges split the vertices on them.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <limits>
 
 #include "meshing/cdt.h"
@@ -52,6 +53,26 @@ TEST(Cdt, ExtraPointsThatAreNotFiniteOrNotInsideAreLeftOut) {
     kept = kept || p == Vec3{0.3, 0.7, 0};
   }
   EXPECT_TRUE(kept) << "the one admissible extra point is a vertex";
+}
+
+TEST(Cdt, ConstraintEndsWithinTheSnapToleranceBecomeBoundaryPoints) {
+  // Ends a hair off two corners and off a boundary point in the middle of
+  // the bottom edge: each becomes that point, bitwise; an end farther off
+  // stays where it is.
+  PolygonCdtInput in = square_with({{{1e-10, 1 - 1e-10, 0}, {0.5 + 3e-10, 2e-10, 0}, 1},
+                                    {{1 - 1e-10, 1, 0}, {0.7, 0.5, 0}, 2},
+                                    {{0.5, 0.5, 0}, {1 - 1e-6, 1e-6, 0}, 2}},
+                                   0);
+  in.boundary = {{0, 0, 0}, {0.5, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}};
+  const auto out = triangulate_constrained(in);
+  EXPECT_NEAR(test::triangulated_area(out), 1.0, 1e-12);
+  auto has = [&](const Vec3& v) { return std::find(out.positions.begin(), out.positions.end(), v) != out.positions.end(); };
+  for (const Vec3& b : in.boundary) EXPECT_TRUE(has(b)) << b;
+  EXPECT_FALSE(has({1e-10, 1 - 1e-10, 0}));
+  EXPECT_FALSE(has({0.5 + 3e-10, 2e-10, 0}));
+  EXPECT_FALSE(has({1 - 1e-10, 1, 0}));
+  EXPECT_TRUE(has({1 - 1e-6, 1e-6, 0})) << "1e-6 is beyond the tolerance";
+  EXPECT_EQ(out.positions.size(), 5u + 3u) << "the boundary, (0.7, 0.5), (0.5, 0.5) and the far end";
 }
 
 TEST(Cdt, D0EdgeDuplicatesItsVertices) {
