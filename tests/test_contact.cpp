@@ -115,9 +115,9 @@ TEST(HierarchicalEnergy, AbsorbedMatchesTheDenseGathering) {
   const double cornell = absorbed_ratio("scenes/cornell_box.obj", 1.0 / 12);
   const double table = absorbed_ratio("scenes/table_room.obj", 1.0 / 12);
   test::ratchet_at_most("Cornell box, |hierarchical / gathering - 1| of the absorbed power", std::abs(cornell - 1),
-                        0.0056, 1.25, 0.001);
+                        0.0028, 1.25, 0.001);
   test::ratchet_at_most("table room, |hierarchical / gathering - 1| of the absorbed power", std::abs(table - 1),
-                        0.0057, 1.25, 0.001);
+                        0.0013, 1.25, 0.001);
 }
 
 TEST(Render, SamplesPerPixelAreHonouredExactly) {

@@ -653,32 +653,42 @@ TEST(PointLightFactor, HalfOccluded) {
 
 // ---- quadrature factor of a far triangle ---------------------------------------------
 
+/// A receiver at the origin with normal n and a random triangle of size R = 1
+/// (every corner within 1 of its centroid) at distance k in a random
+/// direction, with its normal m, wholly in front of the receiver and facing
+/// it; false for a draw that is not (or is a needle with no area to speak of).
+struct FarDraw {
+  Vec3 n, m;
+  std::array<Vec3, 3> tri;
+};
+bool draw_far_triangle(Rng& rng, double k, FarDraw& out) {
+  out.n = random_unit(rng);
+  Vec3 dir = random_unit(rng);
+  if (dot(dir, out.n) < 0) dir = -dir;
+  const Vec3 c = dir * k;
+  for (Vec3& v : out.tri) v = c + random_unit(rng) * std::sqrt(rng.uniform());
+  out.m = cross(out.tri[1] - out.tri[0], out.tri[2] - out.tri[0]);
+  if (length(out.m) < 0.05) return false;
+  out.m = normalize(out.m);
+  if (dot(out.m, c) > 0) {
+    std::swap(out.tri[1], out.tri[2]);
+    out.m = -out.m;
+  }
+  for (const Vec3& v : out.tri)
+    if (!(dot(out.n, v) > 0 && dot(out.m, v) < 0)) return false;
+  return true;
+}
+
 /// The worst relative error of far_triangle_form_factor against the exact
-/// factor over random triangles of size R (every corner within R of the
-/// centroid) at distance k R in random directions, wholly in front of the
-/// point and facing it.
+/// factor over draw_far_triangle's triangles at distance k R.
 double worst_far_error(double k, std::uint64_t seed) {
   Rng rng(seed);
   double worst = 0;
+  FarDraw d;
   for (int trial = 0; trial < 4000; ++trial) {
-    const Vec3 n = random_unit(rng);
-    Vec3 dir = random_unit(rng);
-    if (dot(dir, n) < 0) dir = -dir;
-    const Vec3 c = dir * k;  // R = 1
-    std::array<Vec3, 3> tri;
-    for (Vec3& v : tri) v = c + random_unit(rng) * std::sqrt(rng.uniform());
-    Vec3 m = cross(tri[1] - tri[0], tri[2] - tri[0]);
-    if (length(m) < 0.05) continue;  // a needle: no area to speak of
-    m = normalize(m);
-    if (dot(m, c) > 0) {
-      std::swap(tri[1], tri[2]);
-      m = -m;
-    }
-    bool in_front = true;
-    for (const Vec3& v : tri) in_front = in_front && dot(n, v) > 0 && dot(m, v) < 0;
-    if (!in_front) continue;
-    const double exact = point_front_form_factor({0, 0, 0}, n, tri, m);
-    const double quad = far_triangle_form_factor({0, 0, 0}, n, tri, m);
+    if (!draw_far_triangle(rng, k, d)) continue;
+    const double exact = point_front_form_factor({0, 0, 0}, d.n, d.tri, d.m);
+    const double quad = far_triangle_form_factor({0, 0, 0}, d.n, d.tri, d.m);
     worst = std::max(worst, std::abs(quad - exact) / exact);
   }
   return worst;
@@ -691,6 +701,62 @@ TEST(FarTriangleFormFactor, ErrorFallsWithDistanceAsTheRuleSays) {
   EXPECT_LT(at4, 1.5e-4);
   EXPECT_GT(at4 / at8, 16.0);
   EXPECT_GT(at2 / at4, 8.0);
+}
+
+// ---- the factor's first moment over a triangle ------------------------------------
+
+/// The moment by brute force: the kernel at the centroids of the 4^6 midpoint
+/// triangles of `tri` (a rule independent of Radon's, of error O(h^2)).
+Vec3 brute_moment(const Vec3& n, const std::array<Vec3, 3>& tri, const Vec3& m) {
+  std::vector<std::array<Vec3, 3>> parts{tri};
+  for (int level = 0; level < 6; ++level) {
+    std::vector<std::array<Vec3, 3>> next;
+    for (const auto& t : parts) {
+      const Vec3 a = (t[0] + t[1]) * 0.5, b = (t[1] + t[2]) * 0.5, d = (t[2] + t[0]) * 0.5;
+      next.insert(next.end(), {{t[0], a, d}, {a, t[1], b}, {d, b, t[2]}, {a, b, d}});
+    }
+    parts = std::move(next);
+  }
+  const Vec3 c = (tri[0] + tri[1] + tri[2]) / 3.0;
+  Vec3 sum;
+  for (const auto& t : parts) {
+    const Vec3 y = (t[0] + t[1] + t[2]) / 3.0;
+    const double r2 = dot(y, y);
+    const double k = std::max(0.0, dot(n, y)) * std::max(0.0, -dot(m, y)) / (r2 * r2);
+    sum += (y - c) * (k * 0.5 * length(cross(t[1] - t[0], t[2] - t[0])) / kPi);
+  }
+  return sum;
+}
+
+/// The worst error of triangle_factor_moment against brute_moment, relative
+/// to F R (the moment's scale), over draw_far_triangle's triangles at k R;
+/// `split` as the solver chooses it (below 4 R).
+double worst_moment_error(double k, std::uint64_t seed) {
+  Rng rng(seed);
+  double worst = 0;
+  FarDraw d;
+  for (int trial = 0, used = 0; trial < 2000 && used < 150; ++trial) {
+    if (!draw_far_triangle(rng, k, d)) continue;
+    ++used;
+    const FactorMoment fm = triangle_factor_moment({0, 0, 0}, d.n, d.tri, d.m, k < 4);
+    if (k >= 4) {
+      EXPECT_EQ(fm.factor, far_triangle_form_factor({0, 0, 0}, d.n, d.tri, d.m)) << "the same rule";
+    }
+    const double exact = point_front_form_factor({0, 0, 0}, d.n, d.tri, d.m);
+    worst = std::max(worst, length(fm.moment - brute_moment(d.n, d.tri, d.m)) / exact);
+  }
+  return worst;
+}
+
+TEST(TriangleFactorMoment, MatchesBruteForceWhereTheSolverUsesIt) {
+  // The solver takes moments from 2 to 8 radii (split below 4). The brute
+  // force's own error is near 1e-4 of F R (midpoints 1/64 of the triangle
+  // apart), which bounds what this can show.
+  const double at2 = worst_moment_error(2, 21), at4 = worst_moment_error(4, 22), at8 = worst_moment_error(8, 23);
+  std::printf("[ figures  ] moment, worst error / (F R) at 2, 4, 8 R: %.2e, %.2e, %.2e\n", at2, at4, at8);
+  EXPECT_LT(at2, 2e-4);
+  EXPECT_LT(at4, 2e-4);
+  EXPECT_LT(at8, 1e-4);
 }
 
 }  // namespace

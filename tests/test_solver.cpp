@@ -272,16 +272,54 @@ Scene room_of_boxes(int n) {
   return sb.build();
 }
 
-TEST(Clusters, LinksGrowWithTheSceneNotItsPairsAndKeepTheDenseAbsorbedPower) {
+/// A closed 10 x 4 x 10 room (inward walls) with a 2 x 2 light set into
+/// its ceiling, flush, so nothing anywhere is occluded: all the light
+/// reflected inside lands inside.
+Scene room_with_a_flush_light() {
+  SceneBuilder sb;
+  const int white = sb.material("white", {0.7f, 0.7f, 0.7f});
+  const int red = sb.material("red", {0.6f, 0.1f, 0.1f});
+  const int lamp = sb.material("lamp", {0, 0, 0}, {20, 20, 20});
+  sb.polygon(test::horizontal(-5, 5, -5, 5, 0, true), white);  // floor
+  // The ceiling, facing down, as four quads around the light's opening.
+  sb.polygon(test::horizontal(-5, 5, -5, -1, 4, false), white);
+  sb.polygon(test::horizontal(-5, 5, 1, 5, 4, false), white);
+  sb.polygon(test::horizontal(-5, -1, -1, 1, 4, false), white);
+  sb.polygon(test::horizontal(1, 5, -1, 1, 4, false), white);
+  sb.polygon(test::horizontal(-1, 1, -1, 1, 4, false), lamp);
+  sb.quad({-5, 0, -5}, {5, 0, -5}, {5, 4, -5}, {-5, 4, -5}, white);  // back, +z
+  sb.quad({-5, 0, 5}, {-5, 4, 5}, {5, 4, 5}, {5, 0, 5}, white);      // front, -z
+  sb.quad({-5, 0, -5}, {-5, 4, -5}, {-5, 4, 5}, {-5, 0, 5}, red);    // left, +x
+  sb.quad({5, 0, -5}, {5, 0, 5}, {5, 4, 5}, {5, 4, -5}, white);      // right, -x
+  return sb.build();
+}
+
+TEST(Solver, ClosedUnoccludedRoomLetsNothingEscape) {
+  // Unlike the furnace, the radiosity varies (bright under the light, dark in
+  // the corners), so a solve that sends a coarse element's mean radiosity
+  // with its mean factor misplaces light between its parts: with the means
+  // alone 1.2 % of the emitted power went missing here; with each element's
+  // linear fit 0.13 %, of which the direct light's quadrature is 0.13 %.
+  const LitScene lit = run_mesh_stage(room_with_a_flush_light(), MeshCommandOptions{});
+  const double escaped = lit.solve.escaped.mean() / lit.solve.emitted.mean();
+  const double absorbed = lit.solve.absorbed.mean() / lit.solve.emitted.mean();
+  std::printf("[ figures  ] closed room: escaped %.4f, absorbed %.4f of the emitted power\n", escaped, absorbed);
+  EXPECT_LT(escaped, 0.002);
+  EXPECT_NEAR(absorbed, 1.0, 0.002);
+  EXPECT_EQ(lit.pairs.partial, 0u);
+}
+
+TEST(Clusters, LinksGrowWithTheSceneNotItsPairsAndTheClosedRoomAbsorbsItsLight) {
   // Hierarchical radiosity with clusters as sources: a receiver takes a far
   // cluster of boxes as one source when the power it could carry is small.
-  // Against the dense gathering solve on the same elements (every element
-  // pair, no clusters): the absorbed power; and the links' growth between a
-  // room of 4 and one of 64 boxes (all root pairs: exponent 2).
+  // The links' growth between a room of 4 and one of 64 boxes (all root
+  // pairs: exponent 2); and, the room being closed, the power absorbed
+  // against the power emitted (the dense solves on these coarse elements
+  // miss 2.7 % themselves, so they are no reference here).
   struct Size {
     int n;
     std::size_t polygons = 0, links = 0, cluster_links = 0;
-    double absorbed = 0;
+    double absorbed = 0, emitted = 0;
   };
   std::vector<Size> sizes{{2}, {8}};
   for (Size& z : sizes) {
@@ -292,11 +330,8 @@ TEST(Clusters, LinksGrowWithTheSceneNotItsPairsAndKeepTheDenseAbsorbedPower) {
     z.links = lit.solve.links;
     z.cluster_links = lit.solve.cluster_links;
     z.absorbed = lit.solve.absorbed.mean();
+    z.emitted = lit.solve.emitted.mean();
   }
-  MeshCommandOptions g = options(2.0, 1e-4);
-  g.mesh = MeshMethod::uniform;
-  g.solver.method = SolverMethod::gathering;
-  const double dense = run_mesh_stage(room_of_boxes(sizes[1].n), g).solve.absorbed.mean();
   const double growth = std::log(double(sizes[1].links) / double(sizes[0].links)) /
                         std::log(double(sizes[1].polygons) / double(sizes[0].polygons));
   std::printf("[ figures  ] %zu / %zu polygons: %zu / %zu links (%zu / %zu from clusters), growth n^%.2f\n",
@@ -304,8 +339,8 @@ TEST(Clusters, LinksGrowWithTheSceneNotItsPairsAndKeepTheDenseAbsorbedPower) {
               sizes[1].cluster_links, growth);
   EXPECT_GT(sizes[1].cluster_links, sizes[1].links / 20) << "clusters carry a real share of the links";
   EXPECT_LE(growth, 1.2) << "links grow faster than the scene";
-  test::ratchet_at_most("|hierarchical / gathering - 1| of the absorbed power, 64 boxes",
-                        std::abs(sizes[1].absorbed / dense - 1), 0.0035, 1.25, 0.002);
+  test::ratchet_at_most("closed room of 64 boxes, 1 - absorbed / emitted power",
+                        1 - sizes[1].absorbed / sizes[1].emitted, 0.0146, 1.25, 0.001);
 }
 
 }  // namespace

@@ -193,22 +193,72 @@ double point_polygon_form_factor(const Vec3& p, const Vec3& n, std::span<const V
   return contour_factor(p, un, poly, m, length_tolerance(p, poly));
 }
 
-double far_triangle_form_factor(const Vec3& p, const Vec3& n, const std::array<Vec3, 3>& tri, const Vec3& tri_normal) {
-  // Radon's rule: the centroid (weight 9/40) and two orbits of three points
-  // (a, b, b) in barycentric coordinates, b = (6 -+ sqrt 15) / 21.
+namespace {
+
+/// Radon's 7-point rule of degree 5 over a triangle (Radon 1948; Stroud
+/// 1971, T2:5-1): the centroid (weight 9/40) and two orbits of three points
+/// (a, b, b) in barycentric coordinates, b = (6 -+ sqrt 15) / 21. Returns the
+/// weighted sum of f, whose weights sum to 1 (times the area: the integral).
+template <class T, class F>
+T radon_rule(const std::array<Vec3, 3>& tri, F&& f) {
   static constexpr double kS = 3.872983346207417;  // sqrt(15)
   struct Orbit { double a, b, w; };
   static constexpr Orbit kOrbits[2] = {{1 - 2 * (6 - kS) / 21, (6 - kS) / 21, (155 - kS) / 1200},
                                        {1 - 2 * (6 + kS) / 21, (6 + kS) / 21, (155 + kS) / 1200}};
-  const auto kernel = [&](const Vec3& y) {
-    const Vec3 d = y - p;
-    const double r2 = dot(d, d);
-    return r2 > 0 ? std::max(0.0, dot(n, d)) * std::max(0.0, -dot(tri_normal, d)) / (r2 * r2) : 0.0;
-  };
-  double sum = 0.225 * kernel((tri[0] + tri[1] + tri[2]) / 3.0);
+  T sum = f((tri[0] + tri[1] + tri[2]) / 3.0) * 0.225;
   for (const Orbit& o : kOrbits)
-    for (std::size_t k = 0; k < 3; ++k) sum += o.w * kernel(tri[k] * o.a + tri[(k + 1) % 3] * o.b + tri[(k + 2) % 3] * o.b);
-  return sum * 0.5 * length(cross(tri[1] - tri[0], tri[2] - tri[0])) / kPi;
+    for (std::size_t k = 0; k < 3; ++k)
+      sum += f(tri[k] * o.a + tri[(k + 1) % 3] * o.b + tri[(k + 2) % 3] * o.b) * o.w;
+  return sum;
+}
+
+/// The differential kernel cos cos' / r^2 (without 1 / pi) from (p, n) to a
+/// point y of a surface with normal m facing p; 0 behind either.
+double front_kernel(const Vec3& p, const Vec3& n, const Vec3& y, const Vec3& m) {
+  const Vec3 d = y - p;
+  const double r2 = dot(d, d);
+  return r2 > 0 ? std::max(0.0, dot(n, d)) * std::max(0.0, -dot(m, d)) / (r2 * r2) : 0.0;
+}
+
+double triangle_area(const std::array<Vec3, 3>& tri) { return 0.5 * length(cross(tri[1] - tri[0], tri[2] - tri[0])); }
+
+/// The factor and its moment about `about` over one triangle, by one Radon
+/// rule (the same seven kernel values for both).
+FactorMoment radon_on(const Vec3& p, const Vec3& n, const std::array<Vec3, 3>& tri, const Vec3& m, const Vec3& about) {
+  struct Sum {
+    double f = 0;
+    Vec3 w;
+    Sum operator*(double s) const { return {f * s, w * s}; }
+    Sum& operator+=(const Sum& o) { f += o.f, w += o.w; return *this; }
+  };
+  const Sum sum = radon_rule<Sum>(tri, [&](const Vec3& y) {
+    const double k = front_kernel(p, n, y, m);
+    return Sum{k, (y - about) * k};
+  });
+  const double scale = triangle_area(tri) / kPi;
+  return {sum.f * scale, sum.w * scale};
+}
+
+}  // namespace
+
+double far_triangle_form_factor(const Vec3& p, const Vec3& n, const std::array<Vec3, 3>& tri, const Vec3& tri_normal) {
+  const double sum = radon_rule<double>(tri, [&](const Vec3& y) { return front_kernel(p, n, y, tri_normal); });
+  return sum * (triangle_area(tri) / kPi);
+}
+
+FactorMoment triangle_factor_moment(const Vec3& p, const Vec3& n, const std::array<Vec3, 3>& tri,
+                                    const Vec3& tri_normal, bool split) {
+  const Vec3 c = (tri[0] + tri[1] + tri[2]) / 3.0;
+  if (!split) return radon_on(p, n, tri, tri_normal, c);
+  // The four midpoint triangles.
+  const Vec3 a = (tri[0] + tri[1]) * 0.5, b = (tri[1] + tri[2]) * 0.5, d = (tri[2] + tri[0]) * 0.5;
+  FactorMoment out;
+  for (const std::array<Vec3, 3>& t : {std::array<Vec3, 3>{tri[0], a, d}, {a, tri[1], b}, {d, b, tri[2]}, {a, b, d}}) {
+    const FactorMoment q = radon_on(p, n, t, tri_normal, c);
+    out.factor += q.factor;
+    out.moment += q.moment;
+  }
+  return out;
 }
 
 double point_front_form_factor(const Vec3& p, const Vec3& n, std::span<const Vec3> poly,

@@ -36,6 +36,22 @@ double point_front_form_factor(const Vec3& p, const Vec3& n, std::span<const Vec
 /// point_front_form_factor.
 double far_triangle_form_factor(const Vec3& p, const Vec3& n, const std::array<Vec3, 3>& tri, const Vec3& tri_normal);
 
+/// A factor from (p, n) to the front side of a triangle, and its first
+/// moment about the triangle's centroid c: the integral over the triangle of
+/// (y - c) cos cos' / (pi r^2) dy. A radiosity that is linear over the
+/// triangle, R(y) = R_c + g . (y - c), sends p the irradiance
+/// F R_c + g . moment.
+struct FactorMoment {
+  double factor = 0;
+  Vec3 moment;
+};
+
+/// Both by Radon's rule as in far_triangle_form_factor (the same factor),
+/// on the triangle itself or (`split`) on its four midpoint triangles, for p
+/// nearer than 4 radii; nearer than 2 radii neither is accurate.
+FactorMoment triangle_factor_moment(const Vec3& p, const Vec3& n, const std::array<Vec3, 3>& tri,
+                                    const Vec3& tri_normal, bool split);
+
 /// Visibility-weighted form factor from (p, n) to a polygonal light: the exact
 /// unoccluded factor times the kernel-weighted fraction of `samples` stratified
 /// points on the light that `vis` sees from p. `seed` makes the jitter

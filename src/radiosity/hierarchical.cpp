@@ -29,11 +29,21 @@
 // small is one source, and no pair of roots is visited unless the light
 // between them needs it.
 //
+// Sources send a linear radiosity, not their mean: after every sweep each
+// element fits a slope to its leaves' R (least squares, limited so that it
+// stays non-negative), and a link from a source with children carries the
+// first moment of the factor over it besides the factor. With means alone a
+// coarse source sends each receiver the same share of its bright and dark
+// parts; across a room the bright middle of a floor element sees more of
+// the far room than its rim by a wall, and 1.2 % of a closed room's light
+// went missing. Near a source (within 2 of its radii) its children are
+// gathered instead.
+//
 // Display: a mesh vertex lies in one leaf; its indirect irradiance is the sum,
 // over the links of that leaf and of its ancestors, of the exact factor from
 // the vertex itself to the source element times the link's visibility and the
-// source's radiosity. Lischinski, Tampieri & Greenberg 1993 separate the
-// solution mesh from the display mesh the same way.
+// source's radiosity (linear, as above). Lischinski, Tampieri & Greenberg 1993
+// separate the solution mesh from the display mesh the same way.
 #include <algorithm>
 #include <array>
 #include <atomic>
@@ -65,10 +75,15 @@ namespace {
 struct Node;
 struct Cluster;
 
+/// The first moment of a factor over its source (triangle_factor_moment) in
+/// the source polygon's frame, paired with the source's radiosity slope.
+using Moment = std::array<float, 2>;
+
 struct Link {
   const Node* source;
   double factor;      // exact unoccluded factor from the receiver's centroid
-  double visibility;  // fraction of the shadow rays that got through
+  float visibility;   // fraction of the shadow rays that got through
+  Moment moment{};    // leaves' flat links: the factor's moment over the source
   bool occludable = false;  // visibility came from rays (something may block)
 };
 
@@ -83,6 +98,9 @@ struct Node {
   int child_index = 0;
   bool bisected = true;   // made by bisecting its parent (else by a contact plane's cut)
   RgbD reflected;         // R = B - E, the mean over the element
+  /// Per channel, the gradient of the least-squares linear fit of the
+  /// leaves' R over the element, in its polygon's frame (zero at leaves).
+  std::array<Vec2, 3> slope{};
   RgbD indirect;          // H from the links (last sweep; the mean, above the leaves)
   RgbD next;              // Jacobi scratch
   std::vector<Link> links;  // as refined: to this element, from sources at any level
@@ -197,6 +215,7 @@ struct Context {
   // tolerances, and the edge below which it stops bisecting.
   double quadrature_relative = 2e-3, quadrature_floor = 0, quadrature_edge = 0;
   double plane_tolerance = 0;
+  std::vector<Frame> frames{};  // per polygon: the axes of radiosity slopes
   std::atomic<std::size_t> nodes{0};
 
   const Vec3& normal(const Node& n) const { return scene.polygons[std::size_t(n.polygon)].normal; }
@@ -461,7 +480,7 @@ void refine(Context& c, Node& p, Node& q, PairClass cls) {
       return;
     }
   }
-  p.links.push_back({&q, f, v, occludable(c, p, q, cls)});
+  p.links.push_back({&q, f, float(v), {}, occludable(c, p, q, cls)});
 }
 
 template <class F>
@@ -511,6 +530,66 @@ struct Hierarchy {
   }
 };
 
+Vec2 in_frame(const Frame& f, const Vec3& d) { return {dot(d, f.u), dot(d, f.v)}; }
+
+/// Fits n's slopes (and its descendants') to the leaves' R and returns the
+/// first moment of R over n about its centroid, per channel: the children's
+/// moments plus R_k A_k (c_k - c_n), exact for piecewise-constant leaves.
+/// The fit solves I g = m, I the element's second moment of area, whose
+/// determinant must be above 1e-12 of its trace squared (a triangle thinner
+/// than about 1 : 10^6 has no slope: the inverse would amplify rounding).
+/// The slope is then limited so that the linear R stays non-negative at the
+/// corners (Barth & Jespersen 1989's limiter): a source never sends
+/// negative light.
+std::array<Vec2, 3> fit_slope(const Context& c, Node& n) {
+  std::array<Vec2, 3> m{};
+  n.slope = {};
+  if (n.leaf()) return m;
+  const Frame& frame = c.frames[std::size_t(n.polygon)];
+  for (auto& k : n.children()) {
+    const std::array<Vec2, 3> mk = fit_slope(c, *k);
+    const Vec2 d = in_frame(frame, k->centroid - n.centroid);
+    for (std::size_t ch = 0; ch < 3; ++ch) m[ch] = m[ch] + mk[ch] + d * (k->reflected[int(ch)] * k->area);
+  }
+  std::array<Vec2, 3> d;
+  double ixx = 0, ixy = 0, iyy = 0;  // the triangle's: A / 12 sum of d d^T
+  for (std::size_t i = 0; i < 3; ++i) {
+    d[i] = in_frame(frame, n.corner[i] - n.centroid);
+    ixx += d[i].x * d[i].x * n.area / 12, ixy += d[i].x * d[i].y * n.area / 12, iyy += d[i].y * d[i].y * n.area / 12;
+  }
+  const double det = ixx * iyy - ixy * ixy;
+  if (!(det > 1e-12 * (ixx + iyy) * (ixx + iyy))) return m;
+  for (std::size_t ch = 0; ch < 3; ++ch) {
+    const Vec2 g{(iyy * m[ch].x - ixy * m[ch].y) / det, (ixx * m[ch].y - ixy * m[ch].x) / det};
+    const double r = n.reflected[int(ch)];
+    const double low = std::min({dot(g, d[0]), dot(g, d[1]), dot(g, d[2])});
+    n.slope[ch] = r + low >= 0 ? g : (r > 0 ? g * (r / -low) : Vec2{});
+  }
+  return m;
+}
+
+/// Whether a slope of n moves its linear R by more than 1e-3 of its mean R
+/// (in some channel) across its radius.
+bool has_slope(const Node& n) {
+  for (int ch = 0; ch < 3; ++ch)
+    if (length(n.slope[std::size_t(ch)]) * n.radius > 1e-3 * n.reflected[ch]) return true;
+  return false;
+}
+
+/// What a source sends through a factor f and its moment m: F R_c + g . m
+/// per channel, the linear fit of its leaves' R integrated against the
+/// kernel. A coarse source's mean alone sends each receiver the same share
+/// of its bright and dark parts, whatever it sees of each; in a room the
+/// brighter middle of a floor element sees more of the far room than its
+/// darker rim by a wall, so the means lose light (an empty closed room,
+/// 0.7 % of the reflected power; with the slopes, 0.1 %).
+RgbD sent(const Node& s, double f, const Moment& m) {
+  RgbD out = s.reflected * f;
+  const Vec2 w{double(m[0]), double(m[1])};
+  for (int ch = 0; ch < 3; ++ch) out[ch] += dot(s.slope[std::size_t(ch)], w);
+  return out;
+}
+
 /// Each cluster's reflected power per orientation cell, from its members'
 /// current (pulled) radiosities.
 void refresh_clusters(Hierarchy& h) {
@@ -523,6 +602,13 @@ void refresh_clusters(Hierarchy& h) {
       q.power += mean(b.power);
     }
   });
+}
+
+/// Everything a source sends that derives from the current R: the slopes of
+/// every element and the clusters' powers.
+void refresh_sources(const Context& c, Hierarchy& h) {
+  tbb::parallel_for(std::size_t(0), h.roots.size(), [&](std::size_t r) { fit_slope(c, *h.roots[r]); });
+  refresh_clusters(h);
 }
 
 /// The cube-map cell of a unit normal: the face of its largest component
@@ -583,6 +669,44 @@ const Cluster* build_clusters(const Context& c, Hierarchy& h, std::span<Node*> r
   return h.clusters.back().get();
 }
 
+/// Calls emit(element, factor, moment) for each element of `source` as the
+/// point x (normal n) gathers it. A point closer to the source than its size
+/// sees its radiosity vary across it (the floor darkening toward a box's
+/// foot, seen from just above the foot): where the source has children,
+/// their own radiosities are gathered instead, down to the finest elements
+/// the hierarchy made there. Farther, a source with children sends its linear
+/// fit through the factor's moment. For the `display` (final radiosities),
+/// beyond 4 of its radii the factor is Radon's rule (within 7e-5 there);
+/// the elements' gather takes the exact contour integral, which closes a
+/// room to rounding.
+template <class Emit>
+void source_terms(const Context& c, const Vec3& x, const Vec3& n, const Node& source, bool display, Emit&& emit) {
+  const double d = distance(x, source.centroid);
+  if (!source.leaf() && d < 2 * source.radius) {
+    for (const auto& k : source.children()) source_terms(c, x, n, *k, display, emit);
+    return;
+  }
+  const Vec3& m = c.normal(source);
+  const bool far = d > 4 * source.radius;
+  // A source's slope is zero at a leaf; beyond 8 radii its moment is
+  // below an eighth of the slope's own variation and moves nothing (an
+  // empty closed room closes to the same 0.13 % with moments at every
+  // distance); and once the radiosities are final (the display) a slope
+  // below 1e-3 of the mean across the radius is skipped: the moment would
+  // move the term by less.
+  const bool sloped = d < 8 * source.radius && !source.leaf() && (!display || has_slope(source));
+  FactorMoment fm;
+  if (sloped) fm = triangle_factor_moment(x, n, source.corner, m, !far);
+  if (!(display && far && sloped))
+    fm.factor = display && far ? far_triangle_form_factor(x, n, source.corner, m)
+                               : point_front_form_factor(x, n, source.corner, m);
+  const double f = fm.factor;
+  if (!(f > 0)) return;
+  const Frame& frame = c.frames[std::size_t(source.polygon)];
+  const Moment moment{float(dot(fm.moment, frame.u)), float(dot(fm.moment, frame.v))};
+  emit(source, f, moment, d);
+}
+
 /// Each leaf's links and its ancestors' (together they cover every source it
 /// exchanges with exactly once), with the factors taken again from the
 /// leaf's own centroid. Pushing an ancestor's irradiance down instead, as
@@ -595,10 +719,11 @@ void flatten(const Context& c, Hierarchy& h, int round) {
     leaf.flat.clear();
     for (const Node* n = &leaf; n; n = n->parent)
       for (const Link& l : n->links) {
-        const double f = n == &leaf ? l.factor
-                                    : point_front_form_factor(leaf.centroid, c.normal(leaf), l.source->corner,
-                                                              c.normal(*l.source));
-        if (f > 0 && l.visibility > 0) leaf.flat.push_back({l.source, f, l.visibility, l.occludable});
+        if (!(l.visibility > 0)) continue;
+        source_terms(c, leaf.centroid, c.normal(leaf), *l.source, false,
+                     [&](const Node& s, double f, const Moment& m, double) {
+                       leaf.flat.push_back({&s, f, l.visibility, m, l.occludable});
+                     });
       }
     progress.advance();
   });
@@ -633,7 +758,7 @@ void gather(const Context& c, Hierarchy& h) {
   tbb::parallel_for(std::size_t(0), h.leaves.size(), [&](std::size_t i) {
     Node& n = *h.leaves[i];
     RgbD g = gather_clusters(n, n.centroid, c.normal(n));
-    for (const Link& l : n.flat) g += l.source->reflected * (l.factor * l.visibility);
+    for (const Link& l : n.flat) g += sent(*l.source, l.factor, l.moment) * double(l.visibility);
     n.indirect = g;
     n.next = n.rho * (n.direct + g);
   });
@@ -649,7 +774,7 @@ int solve(const Context& c, Hierarchy& h, int sweeps, double stop, double& last_
     double change = 0;
     for (Node* n : h.leaves) change += std::abs(mean(n->next) - mean(n->reflected)) * n->area;
     tbb::parallel_for(std::size_t(0), h.roots.size(), [&](std::size_t r) { pull(*h.roots[r]); });
-    refresh_clusters(h);
+    refresh_sources(c, h);
     last_change = change;
     ++done;
   }
@@ -775,6 +900,7 @@ void set_tolerances(Context& c, double power) {
   c.quadrature_floor = 1e-4 * power / std::max(area, 1e-300);
   c.quadrature_edge = c.min_edge / 8;
   c.plane_tolerance = SceneTolerances::of(c.scene).length;
+  for (const ScenePolygon& poly : c.scene.polygons) c.frames.push_back(Frame::from_polygon(poly.vertices));
   Contacts contacts = contact_polygons(c.scene, c.pairs.polygon_tree(), SceneTolerances::of(c.scene).coincident);
   c.contacts = std::move(contacts.cut);
   c.touching = std::move(contacts.touching);
@@ -856,7 +982,7 @@ void link(Context& c, Hierarchy& h, int round) {
     n->links.clear();
     n->cluster_links.clear();
   }
-  refresh_clusters(h);
+  refresh_sources(c, h);
   Progress progress(fmt::format("hierarchical links (round {})", round + 1), h.roots.size());
   tbb::parallel_for(std::size_t(0), h.roots.size(), [&](std::size_t i) {
     if (h.top()) refine_from_cluster(c, *h.roots[i], *h.top());
@@ -864,6 +990,7 @@ void link(Context& c, Hierarchy& h, int round) {
   });
   progress.done();
   h.collect();
+  refresh_sources(c, h);  // the slopes of the elements split just now
   flatten(c, h, round);
   if (log_level() >= LogLevel::debug) {
     std::size_t flat = 0;
@@ -881,12 +1008,12 @@ void link(Context& c, Hierarchy& h, int round) {
 int sweep(const Context& c, Hierarchy& h, int bounces, double stop, double& residual) {
   if (bounces >= 0) {
     for (auto& r : h.roots) reset_to_direct(*r);
-    refresh_clusters(h);
+    refresh_sources(c, h);
     return solve(c, h, bounces - 1, 0, residual);
   }
   for (Node* n : h.leaves) n->next = n->reflected;
   for (auto& r : h.roots) pull(*r);
-  refresh_clusters(h);
+  refresh_sources(c, h);
   return solve(c, h, -1, stop, residual);
 }
 
@@ -895,35 +1022,22 @@ struct Term {
   const Node* source;
   const Link* link;
   double factor;  // unoccluded, from the point
+  Moment moment;  // the factor's over the source
   bool rays;      // the point casts rays of its own (else: the link's visibility)
 };
 
-/// The terms of the point x (normal n) through link l from `source` (the
-/// link's source or one of its descendants). A point closer to the source
-/// than its size sees its radiosity vary across it (the floor darkening
-/// toward a box's foot, seen from just above the foot): where the source
-/// has children, their own radiosities are gathered instead, down to the
-/// finest elements the hierarchy made there.
-void add_terms(const Context& c, const Vec3& x, const Vec3& n, const Node& source, const Link& l,
-               std::vector<Term>& out) {
-  const double d = distance(x, source.centroid);
-  if (!source.leaf() && d < 2 * source.radius) {
-    for (const auto& k : source.children()) add_terms(c, x, n, *k, l, out);
-    return;
-  }
-  // Beyond 4 of its radii the source's factor is Radon's quadrature rule
-  // (within 7e-5 there), nearer the exact contour integral. Beyond 8 radii
-  // a source is far: where the link's rays all got through (or none did)
-  // the point takes the link's visibility; nearer, or where the link is
-  // partly blocked, the point casts rays of its own (reusing the link's
-  // value at every distance lets a shadow edge of the Cornell box's blocks
-  // through: 13 % worst 8 x 8 block against 5 %).
-  const bool far = d > 8 * source.radius;
-  const double f = d > 4 * source.radius ? far_triangle_form_factor(x, n, source.corner, c.normal(source))
-                                         : point_front_form_factor(x, n, source.corner, c.normal(source));
-  if (!(f > 0)) return;
-  const bool settled = far && (l.visibility == 0 || l.visibility == 1);
-  out.push_back({&source, &l, f, l.occludable && !settled});
+/// The terms of the point x (normal n) through link l (source_terms, with
+/// Radon's rule far off). Beyond 8 radii a source is far: where the link's
+/// rays all got through (or none did) the point takes the link's
+/// visibility; nearer, or where the link is partly blocked, the point casts
+/// rays of its own (reusing the link's value at every distance lets a shadow
+/// edge of the Cornell box's blocks through: 13 % worst 8 x 8 block against
+/// 5 %).
+void add_terms(const Context& c, const Vec3& x, const Vec3& n, const Link& l, std::vector<Term>& out) {
+  source_terms(c, x, n, *l.source, true, [&](const Node& s, double f, const Moment& m, double d) {
+    const bool settled = d > 8 * s.radius && (l.visibility == 0 || l.visibility == 1);
+    out.push_back({&s, &l, f, m, l.occludable && !settled});
+  });
 }
 
 /// The share of a point's indirect light that the terms too weak to cast
@@ -945,7 +1059,7 @@ void reuse_weak_visibility(std::vector<Term>& terms, const RgbD& from_clusters) 
   RgbD total = from_clusters;
   for (std::size_t i = 0; i < terms.size(); ++i) {
     const RgbD e = terms[i].source->reflected * terms[i].factor;
-    total += e * terms[i].link->visibility;
+    total += e * double(terms[i].link->visibility);
     if (terms[i].rays) weak.emplace_back(e.max(), i);
   }
   std::sort(weak.begin(), weak.end());
@@ -977,12 +1091,12 @@ RgbD gather_point(const Context& c, const Hierarchy& h, int p, Vec3 x, std::uint
   thread_local std::vector<Term> terms;
   terms.clear();
   for (const Node* n = leaf; n; n = n->parent)
-    for (const Link& l : n->links) add_terms(c, x, nrm, *l.source, l, terms);
+    for (const Link& l : n->links) add_terms(c, x, nrm, l, terms);
   reuse_weak_visibility(terms, hi);
   for (const Term& t : terms) {
     const double vis =
-        t.rays ? point_visibility(c, x, nrm, *t.source, hash_ids(id, t.source->key, 0x7e47)) : t.link->visibility;
-    hi += t.source->reflected * (t.factor * vis);
+        t.rays ? point_visibility(c, x, nrm, *t.source, hash_ids(id, t.source->key, 0x7e47)) : double(t.link->visibility);
+    hi += sent(*t.source, t.factor, t.moment) * vis;
   }
   return hi;
 }
