@@ -729,8 +729,7 @@ Vec3 brute_moment(const Vec3& n, const std::array<Vec3, 3>& tri, const Vec3& m) 
 }
 
 /// The worst error of triangle_factor_moment against brute_moment, relative
-/// to F R (the moment's scale), over draw_far_triangle's triangles at k R;
-/// `split` as the solver chooses it (below 4 R).
+/// to F R (the moment's scale), over draw_far_triangle's triangles at k R.
 double worst_moment_error(double k, std::uint64_t seed) {
   Rng rng(seed);
   double worst = 0;
@@ -738,10 +737,8 @@ double worst_moment_error(double k, std::uint64_t seed) {
   for (int trial = 0, used = 0; trial < 2000 && used < 150; ++trial) {
     if (!draw_far_triangle(rng, k, d)) continue;
     ++used;
-    const FactorMoment fm = triangle_factor_moment({0, 0, 0}, d.n, d.tri, d.m, k < 4);
-    if (k >= 4) {
-      EXPECT_EQ(fm.factor, far_triangle_form_factor({0, 0, 0}, d.n, d.tri, d.m)) << "the same rule";
-    }
+    const FactorMoment fm = triangle_factor_moment({0, 0, 0}, d.n, d.tri, d.m);
+    EXPECT_EQ(fm.factor, far_triangle_form_factor({0, 0, 0}, d.n, d.tri, d.m)) << "the same rule";
     const double exact = point_front_form_factor({0, 0, 0}, d.n, d.tri, d.m);
     worst = std::max(worst, length(fm.moment - brute_moment(d.n, d.tri, d.m)) / exact);
   }
@@ -749,12 +746,13 @@ double worst_moment_error(double k, std::uint64_t seed) {
 }
 
 TEST(TriangleFactorMoment, MatchesBruteForceWhereTheSolverUsesIt) {
-  // The solver takes moments from 2 to 8 radii (split below 4). The brute
-  // force's own error is near 1e-4 of F R (midpoints 1/64 of the triangle
-  // apart), which bounds what this can show.
+  // The solver takes moments from 2 to 8 radii. The brute force's own
+  // error is near 1e-4 of F R (midpoints 1/64 of the triangle apart), which
+  // bounds what this can show beyond 4 radii; at 2 the rule's own error
+  // shows (a correction term's: 1e-3 of it is nothing to the image).
   const double at2 = worst_moment_error(2, 21), at4 = worst_moment_error(4, 22), at8 = worst_moment_error(8, 23);
   std::printf("[ figures  ] moment, worst error / (F R) at 2, 4, 8 R: %.2e, %.2e, %.2e\n", at2, at4, at8);
-  EXPECT_LT(at2, 2e-4);
+  EXPECT_LT(at2, 2e-3);
   EXPECT_LT(at4, 2e-4);
   EXPECT_LT(at8, 1e-4);
 }

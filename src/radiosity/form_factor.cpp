@@ -247,18 +247,8 @@ double far_triangle_form_factor(const Vec3& p, const Vec3& n, const std::array<V
 }
 
 FactorMoment triangle_factor_moment(const Vec3& p, const Vec3& n, const std::array<Vec3, 3>& tri,
-                                    const Vec3& tri_normal, bool split) {
-  const Vec3 c = (tri[0] + tri[1] + tri[2]) / 3.0;
-  if (!split) return radon_on(p, n, tri, tri_normal, c);
-  // The four midpoint triangles.
-  const Vec3 a = (tri[0] + tri[1]) * 0.5, b = (tri[1] + tri[2]) * 0.5, d = (tri[2] + tri[0]) * 0.5;
-  FactorMoment out;
-  for (const std::array<Vec3, 3>& t : {std::array<Vec3, 3>{tri[0], a, d}, {a, tri[1], b}, {d, b, tri[2]}, {a, b, d}}) {
-    const FactorMoment q = radon_on(p, n, t, tri_normal, c);
-    out.factor += q.factor;
-    out.moment += q.moment;
-  }
-  return out;
+                                    const Vec3& tri_normal) {
+  return radon_on(p, n, tri, tri_normal, (tri[0] + tri[1] + tri[2]) / 3.0);
 }
 
 double point_front_form_factor(const Vec3& p, const Vec3& n, std::span<const Vec3> poly,

@@ -696,7 +696,7 @@ void source_terms(const Context& c, const Vec3& x, const Vec3& n, const Node& so
   // move the term by less.
   const bool sloped = d < 8 * source.radius && !source.leaf() && (!display || has_slope(source));
   FactorMoment fm;
-  if (sloped) fm = triangle_factor_moment(x, n, source.corner, m, !far);
+  if (sloped) fm = triangle_factor_moment(x, n, source.corner, m);
   if (!(display && far && sloped))
     fm.factor = display && far ? far_triangle_form_factor(x, n, source.corner, m)
                                : point_front_form_factor(x, n, source.corner, m);
@@ -1021,8 +1021,7 @@ int sweep(const Context& c, Hierarchy& h, int bounces, double stop, double& resi
 struct Term {
   const Node* source;
   const Link* link;
-  double factor;  // unoccluded, from the point
-  Moment moment;  // the factor's over the source
+  RgbD value;     // the irradiance it sends the point, unoccluded
   bool rays;      // the point casts rays of its own (else: the link's visibility)
 };
 
@@ -1036,7 +1035,7 @@ struct Term {
 void add_terms(const Context& c, const Vec3& x, const Vec3& n, const Link& l, std::vector<Term>& out) {
   source_terms(c, x, n, *l.source, true, [&](const Node& s, double f, const Moment& m, double d) {
     const bool settled = d > 8 * s.radius && (l.visibility == 0 || l.visibility == 1);
-    out.push_back({&s, &l, f, m, l.occludable && !settled});
+    out.push_back({&s, &l, sent(s, f, m), l.occludable && !settled});
   });
 }
 
@@ -1058,14 +1057,14 @@ void reuse_weak_visibility(std::vector<Term>& terms, const RgbD& from_clusters) 
   weak.clear();
   RgbD total = from_clusters;
   for (std::size_t i = 0; i < terms.size(); ++i) {
-    const RgbD e = terms[i].source->reflected * terms[i].factor;
+    const RgbD& e = terms[i].value;
     total += e * double(terms[i].link->visibility);
     if (terms[i].rays) weak.emplace_back(e.max(), i);
   }
   std::sort(weak.begin(), weak.end());
   RgbD reused;
   for (const auto& [e, i] : weak) {
-    reused += terms[i].source->reflected * terms[i].factor;
+    reused += terms[i].value;
     if (!(reused.r <= kReusedShare * total.r && reused.g <= kReusedShare * total.g &&
           reused.b <= kReusedShare * total.b))
       return;
@@ -1096,7 +1095,7 @@ RgbD gather_point(const Context& c, const Hierarchy& h, int p, Vec3 x, std::uint
   for (const Term& t : terms) {
     const double vis =
         t.rays ? point_visibility(c, x, nrm, *t.source, hash_ids(id, t.source->key, 0x7e47)) : double(t.link->visibility);
-    hi += sent(*t.source, t.factor, t.moment) * vis;
+    hi += t.value * vis;
   }
   return hi;
 }
