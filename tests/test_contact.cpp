@@ -94,8 +94,11 @@ TEST(ContactLight, FootStripsOfABoxMatchThePathTracer) {
     worst = std::max(worst, e);
   }
   // Measured 0.104 (the shadowed sides, too bright) once contacts were cut,
-  // graded and refined; without that the shadowed sides' feet were 28 % dark.
-  test::ratchet_at_most("worst foot strip, relative to the path tracer", worst, 0.104, 1.2, 0.02);
+  // graded and refined (without that the shadowed sides' feet were 28 %
+  // dark); 0.048 once pairs across a contact line refine by their factor.
+  // What remains: the vertices on the line take the mean of the partner's
+  // nearest element, brighter than its limit there.
+  test::ratchet_at_most("worst foot strip, relative to the path tracer", worst, 0.048, 1.2, 0.02);
 }
 
 /// Absorbed power of the default hierarchical solve against the dense

@@ -439,6 +439,42 @@ bool must_split(const Context& c, const Node& n, const Node& other) {
   return c.scene.polygons[std::size_t(other.polygon)].bounds.overlaps(bounds_of(n), c.plane_tolerance);
 }
 
+/// Pairs across a contact line (one element on it, the polygons touching)
+/// refine, the larger element first, while the factor from the receiver's
+/// centroid exceeds this, down to the contact size floor: light there has
+/// the logarithmic profile of the two surfaces' mutual exchange, which the
+/// BF oracle leaves coarse because each link carries little power. At 0.02
+/// box_on_floor's worst foot strip goes from 10.9 to 4.8 % off the path
+/// tracer and the Cornell box's worst 8 x 8 block from 5.13 to 4.96 %, for
+/// 11 % more links; refining every contact element near the other polygon
+/// (any factor) gets 4.1 % and 4.27 % for three times the links.
+constexpr double kContactFactor = 0.02;
+
+/// Whether p and q face each other across a contact line: one of them lies
+/// on it and their polygons touch.
+bool across_contact(const Context& c, const Node& p, const Node& q) {
+  if (!p.on_contact && !q.on_contact) return false;
+  const auto& t = c.touching[std::size_t(p.polygon)];
+  return std::find(t.begin(), t.end(), q.polygon) != t.end();
+}
+
+void refine(Context& c, Node& p, Node& q, PairClass cls);
+
+/// Splits the element that subtends more (the larger: F_pq A_p = F_qp A_q),
+/// or the other where it is at its size floor, and refines the pair's
+/// children; false where neither may split.
+bool split_larger(Context& c, Node& p, Node& q, PairClass cls) {
+  Node* target = q.area > p.area ? (q.splittable ? &q : (p.splittable ? &p : nullptr))
+                                 : (p.splittable ? &p : (q.splittable ? &q : nullptr));
+  if (!target) return false;
+  split(c, *target);
+  for (auto& k : target->children()) {
+    if (target == &q) refine(c, p, *k, cls);
+    else refine(c, *k, q, cls);
+  }
+  return true;
+}
+
 /// HSA91's Refine: link p (receiver) to q (source), or split the element
 /// that subtends more and recurse. Links go to p's subtree only, so tasks
 /// over different receiver roots never write the same node.
@@ -460,26 +496,14 @@ void refine(Context& c, Node& p, Node& q, PairClass cls) {
     return;
   }
   if (!(f > 0)) return;
+  if (f > kContactFactor && across_contact(c, p, q) && split_larger(c, p, q, cls)) return;
   const double v = visibility(c, p, q, cls);
   // The error is the whole power the link could carry, visible or not: a
   // few rays that all hit an occluder do not prove the pair hidden, and
   // accepting such links darkens everything they feed (4 % of the Cornell
   // box's first bounce at 4 rays).
   const double error = mean(p.rho) * mean(q.reflected) * f * p.area;
-  if (error > c.epsilon_power) {
-    const bool q_first = q.area > p.area;
-    Node* target = nullptr;
-    if (q_first) target = q.splittable ? &q : (p.splittable ? &p : nullptr);
-    else target = p.splittable ? &p : (q.splittable ? &q : nullptr);
-    if (target) {
-      split(c, *target);
-      for (auto& k : target->children()) {
-        if (target == &q) refine(c, p, *k, cls);
-        else refine(c, *k, q, cls);
-      }
-      return;
-    }
-  }
+  if (error > c.epsilon_power && split_larger(c, p, q, cls)) return;
   p.links.push_back({&q, f, float(v), {}, occludable(c, p, q, cls)});
 }
 
