@@ -609,6 +609,7 @@ bool has_slope(const Node& n) {
 /// 0.7 % of the reflected power; with the slopes, 0.1 %).
 RgbD sent(const Node& s, double f, const Moment& m) {
   RgbD out = s.reflected * f;
+  if (m[0] == 0 && m[1] == 0) return out;  // a leaf, or a source far off: no slope to read
   const Vec2 w{double(m[0]), double(m[1])};
   for (int ch = 0; ch < 3; ++ch) out[ch] += dot(s.slope[std::size_t(ch)], w);
   return out;
@@ -703,11 +704,14 @@ const Cluster* build_clusters(const Context& c, Hierarchy& h, std::span<Node*> r
 /// beyond 4 of its radii the factor is Radon's rule (within 7e-5 there);
 /// the elements' gather takes the exact contour integral, which closes a
 /// room to rounding.
+/// `known`: the exact factor from x to the source, where the caller has it
+/// (a link's own receiver), or negative.
 template <class Emit>
-void source_terms(const Context& c, const Vec3& x, const Vec3& n, const Node& source, bool display, Emit&& emit) {
+void source_terms(const Context& c, const Vec3& x, const Vec3& n, const Node& source, bool display, double known,
+                  Emit&& emit) {
   const double d = distance(x, source.centroid);
   if (!source.leaf() && d < 2 * source.radius) {
-    for (const auto& k : source.children()) source_terms(c, x, n, *k, display, emit);
+    for (const auto& k : source.children()) source_terms(c, x, n, *k, display, -1.0, emit);
     return;
   }
   const Vec3& m = c.normal(source);
@@ -721,7 +725,8 @@ void source_terms(const Context& c, const Vec3& x, const Vec3& n, const Node& so
   const bool sloped = d < 8 * source.radius && !source.leaf() && (!display || has_slope(source));
   FactorMoment fm;
   if (sloped) fm = triangle_factor_moment(x, n, source.corner, m);
-  if (!(display && far && sloped))
+  if (known >= 0) fm.factor = known;
+  else if (!(display && far && sloped))
     fm.factor = display && far ? far_triangle_form_factor(x, n, source.corner, m)
                                : point_front_form_factor(x, n, source.corner, m);
   const double f = fm.factor;
@@ -744,7 +749,7 @@ void flatten(const Context& c, Hierarchy& h, int round) {
     for (const Node* n = &leaf; n; n = n->parent)
       for (const Link& l : n->links) {
         if (!(l.visibility > 0)) continue;
-        source_terms(c, leaf.centroid, c.normal(leaf), *l.source, false,
+        source_terms(c, leaf.centroid, c.normal(leaf), *l.source, false, n == &leaf ? l.factor : -1.0,
                      [&](const Node& s, double f, const Moment& m, double) {
                        leaf.flat.push_back({&s, f, l.visibility, m, l.occludable});
                      });
@@ -1057,7 +1062,7 @@ struct Term {
 /// edge of the Cornell box's blocks through: 13 % worst 8 x 8 block against
 /// 5 %).
 void add_terms(const Context& c, const Vec3& x, const Vec3& n, const Link& l, std::vector<Term>& out) {
-  source_terms(c, x, n, *l.source, true, [&](const Node& s, double f, const Moment& m, double d) {
+  source_terms(c, x, n, *l.source, true, -1.0, [&](const Node& s, double f, const Moment& m, double d) {
     const bool settled = d > 8 * s.radius && (l.visibility == 0 || l.visibility == 1);
     out.push_back({&s, &l, sent(s, f, m), l.occludable && !settled});
   });
