@@ -15,6 +15,11 @@
 // centroid, so the factors out of any point of a closed, unoccluded room sum
 // to exactly 1 at any depth of the hierarchy.
 //
+// Along a contact line (a box standing on a floor) the BF oracle is not
+// enough: each link there carries little power, but the two surfaces light
+// each other with a logarithmic profile; pairs across the line also refine
+// while the factor between them is large (kContactFactor).
+//
 // Direct light is not transported here: it is exact at the display vertices,
 // and each element reflects the mean of the exact direct irradiance over it
 // (adaptive quadrature of the display mesh's interpolant). The solve gathers
