@@ -125,6 +125,26 @@ TEST(Cli, UsageErrorsExitTwo) {
   EXPECT_EQ(test::run_penumbra("frobnicate", dir).exit_code, 2);
 }
 
+TEST(Cli, NonFiniteNumbersAreRefusedByName) {
+  // NaN passes range checks (every comparison with it is false), infinity
+  // passes "positive": each real-valued option must refuse both, name
+  // itself, and leave no output.
+  TempDir dir;
+  const std::vector<std::pair<std::string, std::string>> options{
+      {"mesh a.obj -o b.ply", "--max-edge"},           {"mesh a.obj -o b.ply", "--tolerance"},
+      {"mesh a.obj -o b.ply", "--link-epsilon"},       {"mesh a.obj -o b.ply", "--adaptive-tolerance"},
+      {"render a.obj -o b.exr", "--exposure"},         {"reference a.obj -o b.exr", "--exposure"},
+      {"compare a.exr b.exr", "--diff-scale"}};
+  for (const auto& [command, option] : options)
+    for (const char* value : {"nan", "inf", "-inf"}) {
+      const RunResult r = test::run_penumbra(command + " " + option + " " + value, dir);
+      EXPECT_EQ(r.exit_code, 2) << command << " " << option << " " << value;
+      EXPECT_NE(r.err.find(option), std::string::npos) << r.err;
+    }
+  EXPECT_FALSE(std::filesystem::exists(dir.file("b.ply")));
+  EXPECT_FALSE(std::filesystem::exists(dir.file("b.exr")));
+}
+
 TEST(Cli, HelpAndVersion) {
   TempDir dir;
   for (const char* cmd : {"--help", "mesh --help", "render --help", "reference --help"}) {

@@ -2,6 +2,7 @@
 // the pipeline; the only place that turns exceptions into exit codes.
 #include <CLI/CLI.hpp>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -37,6 +38,16 @@ struct MeshCli {
   std::string report;
 };
 
+/// A real number that is finite: NaN passes CLI11's range checks (every
+/// comparison with it is false) and infinity passes PositiveNumber.
+const CLI::Validator kFinite(
+    [](std::string& text) -> std::string {
+      double value = 0;
+      if (!CLI::detail::lexical_cast(text, value)) return "not a number: " + text;
+      return std::isfinite(value) ? std::string() : "must be a finite number, not " + text;
+    },
+    "FINITE");
+
 void add_common(CLI::App& app, CommonOptions& c) {
   app.add_option("--threads", c.threads, "worker threads (0: all cores)")->check(CLI::NonNegativeNumber);
   app.add_flag("--quiet", c.quiet, "no progress or info on stderr (warnings and errors still)");
@@ -55,20 +66,20 @@ void add_mesh_options(CLI::App& app, MeshCli& m) {
       ->check(CLI::Range(0, 16));
   app.add_option("--adaptive-tolerance", m.opt.adaptive_tolerance,
                  "refine where interpolation misses exact direct light by this fraction of the receiver's peak")
-      ->check(CLI::Range(1e-6, 1.0));
+      ->check(kFinite)->check(CLI::Range(1e-6, 1.0));
   app.add_flag("--stats", m.stats, "print per-stage counters on stderr");
   app.add_option("--max-edge", m.opt.max_edge, "longest element edge, scene units (default: size/24)")
-      ->check(CLI::PositiveNumber);
+      ->check(kFinite)->check(CLI::PositiveNumber);
   app.add_option("--bounces", m.opt.solver.bounces, "indirect bounces (0: emission + direct only; default: converge)")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--tolerance", m.opt.solver.tolerance, "stop at this relative unshot energy")
-      ->check(CLI::Range(1e-12, 1.0));
+      ->check(kFinite)->check(CLI::Range(1e-12, 1.0));
   app.add_option("--solver", m.solver,
                  "hierarchical (HSA91 links), shooting (progressive refinement) or gathering (Gauss-Seidel)")
       ->check(CLI::IsMember({"hierarchical", "shooting", "gathering"}));
   app.add_option("--link-epsilon", m.opt.solver.link_epsilon,
                  "hierarchical: refine links carrying more than this fraction of the reflected power")
-      ->check(CLI::Range(1e-12, 1.0));
+      ->check(kFinite)->check(CLI::Range(1e-12, 1.0));
   app.add_option("--light-samples", m.opt.direct.light_samples,
                  "shadow rays per vertex and light where it may be occluded")
       ->check(CLI::Range(1, 1 << 20));
@@ -307,7 +318,7 @@ CLI::App* add_render_command(CLI::App& app, Cli& c) {
   render->add_option("--spp", c.render.spp, "samples per pixel, stratified (default 16)")
       ->check(CLI::Range(1, 65536));
   render->add_option("--exposure", c.render.exposure, "PNG exposure (default: automatic)")
-      ->check(CLI::PositiveNumber);
+      ->check(kFinite)->check(CLI::PositiveNumber);
   render->add_option("--lit-mesh", c.render.lit_out, "also write the lit mesh (PLY)");
   add_mesh_options(*render, c.mesh);
   add_common(*render, c.common);
@@ -319,7 +330,8 @@ CLI::App* add_reference_command(CLI::App& app, Cli& c) {
   add_image_options(*ref, c.render);
   ref->add_option("--spp", c.pt.spp, "samples per pixel (default 256)")->check(CLI::Range(1, 1 << 24));
   ref->add_option("--seed", c.pt.seed, "random seed");
-  ref->add_option("--exposure", c.render.exposure, "PNG exposure (default: automatic)")->check(CLI::PositiveNumber);
+  ref->add_option("--exposure", c.render.exposure, "PNG exposure (default: automatic)")
+      ->check(kFinite)->check(CLI::PositiveNumber);
   add_common(*ref, c.common);
   return ref;
 }
@@ -338,7 +350,7 @@ CLI::App* add_compare_command(CLI::App& app, Cli& c) {
   cmp->add_option("reference", c.other, "B.exr")->required();
   cmp->add_option("--diff", c.compare.diff, "also write a false-colour relative-difference PNG");
   cmp->add_option("--diff-scale", c.compare.diff_scale, "relative difference shown at full colour (default 0.1)")
-      ->check(CLI::PositiveNumber);
+      ->check(kFinite)->check(CLI::PositiveNumber);
   return cmp;
 }
 
