@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cctype>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <regex>
 #include <set>
@@ -123,6 +124,23 @@ TEST(Cli, UsageErrorsExitTwo) {
   EXPECT_EQ(test::run_penumbra("mesh a.obj -o b.ply --bounces -3", dir).exit_code, 2);
   EXPECT_EQ(test::run_penumbra("mesh a.obj -o b.ply --mesh wavelets", dir).exit_code, 2);
   EXPECT_EQ(test::run_penumbra("frobnicate", dir).exit_code, 2);
+}
+
+TEST(Cli, AnEdgeTooFineForAnyMachineIsRefusedAtOnce) {
+  // 1e-4 on a unit-sized scene is about 10^8 elements (it hung), 1e-300 far
+  // more (it crashed): both are refused before any work, naming the option
+  // and the smallest edge that would run, with no output.
+  TempDir dir;
+  std::ofstream(dir.file("scene.obj")) << small_obj();
+  std::ofstream(dir.file("scene.mtl")) << kMtl;
+  for (const char* edge : {"1e-4", "1e-300"}) {
+    const RunResult r = test::run_penumbra(
+        "mesh '" + dir.file("scene.obj") + "' -o '" + dir.file("x.ply") + "' --mesh uniform --max-edge " + edge, dir);
+    EXPECT_EQ(r.exit_code, 1) << edge;
+    EXPECT_NE(r.err.find("penumbra: " + dir.file("scene.obj") + ": --max-edge"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("or more"), std::string::npos) << r.err;
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir.file("x.ply")));
 }
 
 TEST(Cli, NonFiniteNumbersAreRefusedByName) {

@@ -1,5 +1,6 @@
 #include "pipeline/pipeline.h"
 
+#include <cmath>
 #include <filesystem>
 
 #include <tbb/parallel_for.h>
@@ -37,6 +38,28 @@ LitScene run_mesh_stage(const std::string& scene_path, const MeshCommandOptions&
 }
 
 namespace {
+
+/// The most elements a run may ask for by its edge length: 2e7 over the
+/// scene's area, about 10^7 vertices and several GB of mesh, links and
+/// lighting (a room of 10,000 polygons at the default edge makes 2 M). An
+/// edge that would make more is refused before any work: it is a typo or a
+/// unit mistake far more often than a wish, and left alone it runs out of
+/// memory (or, for an edge near 1e-300, overflows an integer cell count).
+constexpr double kMaxElements = 2e7;
+
+void check_element_budget(const Scene& s, double max_edge) {
+  double area = 0;
+  for (const ScenePolygon& p : s.polygons) area += p.area;
+  // An equilateral triangle of edge e covers sqrt(3) / 4 e^2.
+  const double per_element = std::sqrt(3.0) / 4 * max_edge * max_edge;
+  const double elements = area / per_element;
+  if (elements <= kMaxElements) return;
+  const std::string count = std::isfinite(elements) ? fmt::format("about {:.2g}", elements) : "more than 1e308";
+  throw InputError(s.path, 0,
+                   fmt::format("--max-edge {:g} would make {} elements over the scene's area of {:.4g}, more than "
+                               "{:.0e}; use --max-edge {:.3g} or more",
+                               max_edge, count, area, kMaxElements, std::sqrt(area / (kMaxElements * std::sqrt(3.0) / 4))));
+}
 
 void copy_stats(const DiscontinuityMesh& dm, LitScene& lit) {
   lit.discontinuities = dm.stats;
@@ -137,6 +160,7 @@ LitScene run_mesh_stage(Scene scene, const MeshCommandOptions& options) {
   DirectCache cache;  // exact direct light, kept across the adaptive passes
   MeshingOptions mopt;
   mopt.max_edge = options.max_edge > 0 ? options.max_edge : default_max_edge(s);
+  check_element_budget(s, mopt.max_edge);
   lit.max_edge = mopt.max_edge;
   if (options.mesh == MeshMethod::discontinuity) {
     lit.mesh_method = "discontinuity";
