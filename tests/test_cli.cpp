@@ -163,6 +163,16 @@ TEST(Cli, NonFiniteNumbersAreRefusedByName) {
   EXPECT_FALSE(std::filesystem::exists(dir.file("b.exr")));
 }
 
+TEST(Cli, NegativeSeedsAreRefused) {
+  // A seed is unsigned: -1 used to wrap silently to 2^64 - 1.
+  TempDir dir;
+  for (const char* command : {"reference a.obj -o b.exr", "error a.obj b.ply"}) {
+    const RunResult r = test::run_penumbra(std::string(command) + " --seed -1", dir);
+    EXPECT_EQ(r.exit_code, 2) << command;
+    EXPECT_NE(r.err.find("--seed"), std::string::npos) << r.err;
+  }
+}
+
 TEST(Cli, HelpAndVersion) {
   TempDir dir;
   for (const char* cmd : {"--help", "mesh --help", "render --help", "reference --help"}) {

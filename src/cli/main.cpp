@@ -48,6 +48,16 @@ const CLI::Validator kFinite(
     },
     "FINITE");
 
+/// A whole number without a sign: an unsigned option would otherwise take
+/// "-1" as 2^64 - 1.
+const CLI::Validator kUnsigned(
+    [](std::string& text) -> std::string {
+      return !text.empty() && text.find_first_not_of("0123456789") == std::string::npos
+                 ? std::string()
+                 : "must be a whole number from 0 up, not " + text;
+    },
+    "UNSIGNED");
+
 void add_common(CLI::App& app, CommonOptions& c) {
   app.add_option("--threads", c.threads, "worker threads (0: all cores)")->check(CLI::NonNegativeNumber);
   app.add_flag("--quiet", c.quiet, "no progress or info on stderr (warnings and errors still)");
@@ -329,7 +339,7 @@ CLI::App* add_reference_command(CLI::App& app, Cli& c) {
   auto* ref = add_command(app, c, "reference", "path-traced reference image of a diffuse scene", "scene", "SCENE.obj", "REF.exr");
   add_image_options(*ref, c.render);
   ref->add_option("--spp", c.pt.spp, "samples per pixel (default 256)")->check(CLI::Range(1, 1 << 24));
-  ref->add_option("--seed", c.pt.seed, "random seed");
+  ref->add_option("--seed", c.pt.seed, "random seed")->check(kUnsigned);
   ref->add_option("--exposure", c.render.exposure, "PNG exposure (default: automatic)")
       ->check(kFinite)->check(CLI::PositiveNumber);
   add_common(*ref, c.common);
@@ -360,7 +370,7 @@ CLI::App* add_error_command(CLI::App& app, Cli& c) {
   err->add_option("lit", c.other, "LIT.ply (made from SCENE.obj, best with --bounces 0)")->required();
   err->add_option("--points", c.error.opt.points, "random points, spread by area over the receivers")
       ->check(CLI::Range(1, 100000000));
-  err->add_option("--seed", c.error.opt.seed, "random seed of the points");
+  err->add_option("--seed", c.error.opt.seed, "random seed of the points")->check(kUnsigned);
   err->add_option("--json", c.error.json, "also write the figures as JSON");
   err->add_flag("--direct-only", c.error.opt.direct_only, "sample only receivers some light reaches directly");
   add_common(*err, c.common);
