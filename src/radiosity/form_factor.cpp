@@ -222,23 +222,6 @@ double front_kernel(const Vec3& p, const Vec3& n, const Vec3& y, const Vec3& m) 
 
 double triangle_area(const std::array<Vec3, 3>& tri) { return 0.5 * length(cross(tri[1] - tri[0], tri[2] - tri[0])); }
 
-/// The factor and its moment about `about` over one triangle, by one Radon
-/// rule (the same seven kernel values for both).
-FactorMoment radon_on(const Vec3& p, const Vec3& n, const std::array<Vec3, 3>& tri, const Vec3& m, const Vec3& about) {
-  struct Sum {
-    double f = 0;
-    Vec3 w;
-    Sum operator*(double s) const { return {f * s, w * s}; }
-    Sum& operator+=(const Sum& o) { f += o.f, w += o.w; return *this; }
-  };
-  const Sum sum = radon_rule<Sum>(tri, [&](const Vec3& y) {
-    const double k = front_kernel(p, n, y, m);
-    return Sum{k, (y - about) * k};
-  });
-  const double scale = triangle_area(tri) / kPi;
-  return {sum.f * scale, sum.w * scale};
-}
-
 }  // namespace
 
 double far_triangle_form_factor(const Vec3& p, const Vec3& n, const std::array<Vec3, 3>& tri, const Vec3& tri_normal) {
@@ -248,7 +231,20 @@ double far_triangle_form_factor(const Vec3& p, const Vec3& n, const std::array<V
 
 FactorMoment triangle_factor_moment(const Vec3& p, const Vec3& n, const std::array<Vec3, 3>& tri,
                                     const Vec3& tri_normal) {
-  return radon_on(p, n, tri, tri_normal, (tri[0] + tri[1] + tri[2]) / 3.0);
+  // One rule, the same seven kernel values for the factor and the moment.
+  struct Sum {
+    double f = 0;
+    Vec3 w;
+    Sum operator*(double s) const { return {f * s, w * s}; }
+    Sum& operator+=(const Sum& o) { f += o.f, w += o.w; return *this; }
+  };
+  const Vec3 c = (tri[0] + tri[1] + tri[2]) / 3.0;
+  const Sum sum = radon_rule<Sum>(tri, [&](const Vec3& y) {
+    const double k = front_kernel(p, n, y, tri_normal);
+    return Sum{k, (y - c) * k};
+  });
+  const double scale = triangle_area(tri) / kPi;
+  return {sum.f * scale, sum.w * scale};
 }
 
 double point_front_form_factor(const Vec3& p, const Vec3& n, std::span<const Vec3> poly,

@@ -728,13 +728,11 @@ void source_terms(const Context& c, const Vec3& x, const Vec3& n, const Node& so
   // below 1e-3 of the mean across the radius is skipped: the moment would
   // move the term by less.
   const bool sloped = d < 8 * source.radius && !source.leaf() && (!display || has_slope(source));
-  FactorMoment fm;
-  if (sloped) fm = triangle_factor_moment(x, n, source.corner, m);
-  if (known >= 0) fm.factor = known;
-  else if (!(display && far && sloped))
-    fm.factor = display && far ? far_triangle_form_factor(x, n, source.corner, m)
-                               : point_front_form_factor(x, n, source.corner, m);
-  const double f = fm.factor;
+  const FactorMoment fm = sloped ? triangle_factor_moment(x, n, source.corner, m) : FactorMoment{};
+  double f = 0;
+  if (known >= 0) f = known;
+  else if (display && far) f = sloped ? fm.factor : far_triangle_form_factor(x, n, source.corner, m);
+  else f = point_front_form_factor(x, n, source.corner, m);
   if (!(f > 0)) return;
   const Frame& frame = c.frames[std::size_t(source.polygon)];
   const Moment moment{float(dot(fm.moment, frame.u)), float(dot(fm.moment, frame.v))};
@@ -1016,7 +1014,7 @@ void link(Context& c, Hierarchy& h, int round) {
     n->links.clear();
     n->cluster_links.clear();
   }
-  refresh_sources(c, h);
+  refresh_clusters(h);  // the bounds of refine_from_cluster; slopes are fitted before each sweep
   Progress progress(fmt::format("hierarchical links (round {})", round + 1), h.roots.size());
   tbb::parallel_for(std::size_t(0), h.roots.size(), [&](std::size_t i) {
     if (h.top()) refine_from_cluster(c, *h.roots[i], *h.top());
@@ -1024,7 +1022,6 @@ void link(Context& c, Hierarchy& h, int round) {
   });
   progress.done();
   h.collect();
-  refresh_sources(c, h);  // the slopes of the elements split just now
   flatten(c, h, round);
   if (log_level() >= LogLevel::debug) {
     std::size_t flat = 0;
