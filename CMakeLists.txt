@@ -113,6 +113,11 @@ if(PENUMBRA_BUILD_TESTS)
     COMPILE_OPTIONS -Wno-maybe-uninitialized)
   gtest_discover_tests(penumbra_tests DISCOVERY_MODE PRE_TEST
                        WORKING_DIRECTORY ${CMAKE_BINARY_DIR} PROPERTIES TIMEOUT 900)
+  # The glTF validator and the browser walkthrough (Node and Chromium; exit 77 without them).
+  add_test(NAME walkthrough
+           COMMAND bash ${CMAKE_SOURCE_DIR}/tests/viewer/walkthrough_test.sh $<TARGET_FILE:penumbra>
+                   ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/walkthrough)
+  set_tests_properties(walkthrough PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
 endif()
 
 # --- benchmarks --------------------------------------------------------------------

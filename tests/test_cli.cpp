@@ -372,8 +372,10 @@ TEST(CliReadme, SynopsisListsExactlyTheOptionsOfHelp) {
   TempDir dir;
   const std::vector<std::string> commands = subcommands(dir);
   ASSERT_GE(commands.size(), 5u) << "penumbra --help lists no subcommands";
-  const Options mesh = names(help_options("mesh", dir));
+  Options mesh = names(help_options("mesh", dir));
   ASSERT_GT(mesh.size(), 10u);
+  // "[mesh options]" is what meshes and solves; how the lit mesh is written is not part of it.
+  for (const char* output_option : {"--exposure", "--camera", "--unit", "--up"}) ASSERT_EQ(mesh.erase(output_option), 1u);
   const auto synopsis = readme_synopsis();
   for (const std::string& c : commands) {
     const auto entry = synopsis.find(c);

@@ -2,6 +2,7 @@
 // the pipeline; the only place that turns exceptions into exit codes.
 #include <CLI/CLI.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -18,6 +19,7 @@
 #include "scene/obj_loader.h"
 #include "util/error.h"
 #include "util/log.h"
+#include "util/path.h"
 
 namespace penumbra {
 namespace {
@@ -118,10 +120,10 @@ void apply_common(const CommonOptions& c) {
   set_log_level(level);
 }
 
-bool is_ply(const std::string& path) {
-  auto ext = std::filesystem::path(path).extension().string();
-  for (auto& ch : ext) ch = char(std::tolower(static_cast<unsigned char>(ch)));
-  return ext == ".ply";
+bool has_extension(const std::string& path, const char* ext) { return lower_extension(path) == ext; }
+
+bool is_lit_mesh(const std::string& path) {
+  return has_extension(path, ".ply") || has_extension(path, ".glb") || has_extension(path, ".gltf");
 }
 
 void require_readable(const std::string& path) {
@@ -162,70 +164,23 @@ ReportInput report_of(const LitScene& lit, const std::string& command, int threa
   return r;
 }
 
-int cmd_mesh(const std::string& scene_path, const std::string& out, MeshCli& m, const CommonOptions& c) {
-  Timer total;
-  require_readable(scene_path);
-  LitScene lit = run_mesh_stage(scene_path, finish(m));
-  if (m.stats) print_stats(lit);
-  std::vector<Rgb> radiance;
-  for (const Rgb& b : lit.mesh.radiosity) radiance.push_back(b * float(1.0 / kPi));
-  PlyWriteOptions po;
-  po.exposure = auto_exposure(radiance);
-  write_ply(out, lit.mesh, polygon_obj_faces(lit.scene), po);
-  lit.timings.total = total.seconds();
-  if (!m.report.empty()) write_report(m.report, report_of(lit, "mesh", c.threads));
-  log_info("wrote {}", out);
-  return 0;
-}
-
 struct RenderCli {
   std::string png, camera, lit_out;
   int width = 0, height = 0, spp = RenderOptions{}.spp;
   double exposure = 0;
 };
 
-void write_images(const std::string& exr, const RenderCli& r, const Image& img) {
-  write_exr(exr, img);
-  log_info("wrote {}", exr);
-  if (!r.png.empty()) {
-    write_png(r.png, img, r.exposure > 0 ? r.exposure : auto_exposure(img.pixels));
-    log_info("wrote {}", r.png);
+/// `-o` as EXR or, by its extension, as PNG; then --png.
+void write_images(const std::string& out, const RenderCli& r, const Image& img) {
+  const double exposure = r.exposure > 0 ? r.exposure : auto_exposure(img.pixels);
+  for (const std::string& path : {out, r.png}) {
+    if (path.empty()) continue;
+    if (has_extension(path, ".png"))
+      write_png(path, img, exposure);
+    else
+      write_exr(path, img);
+    log_info("wrote {}", path);
   }
-}
-
-int cmd_render(const std::string& input, const std::string& out, MeshCli& m, const RenderCli& r,
-               const CommonOptions& c) {
-  Timer total;
-  require_readable(input);
-  const CameraSpec cam = resolve_camera(input, r.camera, r.width, r.height);
-  if (is_ply(input)) {  // a walkthrough: re-render the preprocessed mesh, no solve
-    Timings t;
-    Timer load;
-    Mesh mesh = read_ply(input);
-    t.load = load.seconds();
-    const Image img = render_lit_mesh(mesh, cam, r.spp, &t.render);
-    write_images(out, r, img);
-    t.total = total.seconds();
-    if (!m.report.empty()) {
-      ReportInput ri;
-      ri.timings = t;
-      ri.vertices = mesh.vertex_count();
-      ri.elements = mesh.triangle_count();
-      ri.command = "render";
-      ri.scene_path = input;
-      ri.threads = c.threads;
-      write_report(m.report, ri);
-    }
-    return 0;
-  }
-  LitScene lit = run_mesh_stage(input, finish(m));
-  if (m.stats) print_stats(lit);
-  const Image img = render_lit_mesh(lit.mesh, cam, r.spp, &lit.timings.render);
-  write_images(out, r, img);
-  if (!r.lit_out.empty()) write_ply(r.lit_out, lit.mesh, polygon_obj_faces(lit.scene));
-  lit.timings.total = total.seconds();
-  if (!m.report.empty()) write_report(m.report, report_of(lit, "render", c.threads));
-  return 0;
 }
 
 int cmd_reference(const std::string& input, const std::string& out, const RenderCli& r,
@@ -245,7 +200,7 @@ struct CompareCli {
 };
 
 int cmd_compare(const std::string& a, const std::string& b, const CompareCli& c) {
-  const Image ia = read_exr(a), ib = read_exr(b);
+  const Image ia = read_image(a), ib = read_image(b);
   if (ia.width != ib.width || ia.height != ib.height)
     throw InputError(a, 0, fmt::format("is {}x{} but {} is {}x{}", ia.width, ia.height, b, ib.width, ib.height));
   double sa = 0, sb = 0;
@@ -293,9 +248,88 @@ struct Cli {
   PathTracerOptions pt;
   CompareCli compare;
   ErrorCli error;
+  LitMeshOutput lit;
   int svg_polygon = 0;
   std::string input, output, other;
 };
+
+int cmd_mesh(Cli& c) {
+  Timer total;
+  require_readable(c.input);
+  LitMeshOutput out = c.lit;
+  if (lit_mesh_format(c.output) != LitMeshFormat::ply) out.camera = find_camera(c.input, c.render.camera);
+  LitScene lit = run_mesh_stage(c.input, finish(c.mesh));
+  if (c.mesh.stats) print_stats(lit);
+  write_lit_mesh(c.output, lit, out);
+  lit.timings.total = total.seconds();
+  if (!c.mesh.report.empty()) write_report(c.mesh.report, report_of(lit, "mesh", c.common.threads));
+  log_info("wrote {}", c.output);
+  return 0;
+}
+
+/// `render LIT.ply|glb|gltf`: re-render a preprocessed mesh, no solve (walkthroughs).
+int render_lit_file(const Cli& c, const CameraSpec& cam) {
+  Timer total;
+  Timings t;
+  Timer load;
+  const Mesh mesh = read_lit_mesh(c.input);
+  t.load = load.seconds();
+  const Image img = render_lit_mesh(mesh, cam, c.render.spp, &t.render);
+  write_images(c.output, c.render, img);
+  t.total = total.seconds();
+  if (!c.mesh.report.empty()) {
+    ReportInput ri;
+    ri.timings = t;
+    ri.vertices = mesh.vertex_count();
+    ri.elements = mesh.triangle_count();
+    ri.command = "render";
+    ri.scene_path = c.input;
+    ri.threads = c.common.threads;
+    write_report(c.mesh.report, ri);
+  }
+  return 0;
+}
+
+int cmd_render(Cli& c) {
+  Timer total;
+  require_readable(c.input);
+  const CameraSpec cam = resolve_camera(c.input, c.render.camera, c.render.width, c.render.height);
+  if (is_lit_mesh(c.input)) return render_lit_file(c, cam);
+  LitScene lit = run_mesh_stage(c.input, finish(c.mesh));
+  if (c.mesh.stats) print_stats(lit);
+  const Image img = render_lit_mesh(lit.mesh, cam, c.render.spp, &lit.timings.render);
+  write_images(c.output, c.render, img);
+  if (!c.render.lit_out.empty()) {
+    LitMeshOutput out = c.lit;
+    out.camera = cam;
+    write_lit_mesh(c.render.lit_out, lit, out);
+  }
+  lit.timings.total = total.seconds();
+  if (!c.mesh.report.empty()) write_report(c.mesh.report, report_of(lit, "render", c.common.threads));
+  return 0;
+}
+
+/// A path whose extension (in any case) is one of `allowed`: an output's
+/// format follows its extension, and one Penumbra does not write is refused
+/// before any work is done.
+CLI::Validator extension_in(std::vector<std::string> allowed) {
+  std::string names;
+  for (const auto& e : allowed) names += (names.empty() ? "" : ", ") + e;
+  return CLI::Validator(
+      [allowed, names](std::string& path) -> std::string {
+        if (std::find(allowed.begin(), allowed.end(), lower_extension(path)) != allowed.end()) return {};
+        return path + ": the format follows the extension, which must be " + names;
+      },
+      names);
+}
+
+/// --exposure, --unit and --up of a lit mesh's output.
+void add_lit_mesh_options(CLI::App& cmd, LitMeshOutput& o) {
+  cmd.add_option("--unit", o.unit, "glTF: the scene's unit, m|cm|mm|km|in|ft (default: guessed from its size)")
+      ->check(CLI::IsMember({"m", "cm", "mm", "km", "in", "ft"}));
+  cmd.add_option("--up", o.up, "glTF: the scene's up axis, y|z (default: guessed from the camera or lights)")
+      ->check(CLI::IsMember({"y", "z"}));
+}
 
 /// A subcommand reading one input (positional) and writing `-o OUTPUT`.
 CLI::App* add_command(CLI::App& app, Cli& c, const std::string& name, const std::string& description,
@@ -308,7 +342,13 @@ CLI::App* add_command(CLI::App& app, Cli& c, const std::string& name, const std:
 }
 
 CLI::App* add_mesh_command(CLI::App& app, Cli& c) {
-  auto* mesh = add_command(app, c, "mesh", "mesh and solve a scene, write the lit mesh (PLY)", "scene", "SCENE.obj", "LIT.ply");
+  auto* mesh = add_command(app, c, "mesh", "mesh and solve a scene, write the lit mesh (PLY or glTF)", "scene",
+                           "SCENE.obj", "LIT.ply, LIT.glb or LIT.gltf (the format follows the extension)");
+  mesh->get_option("--output")->check(extension_in({".ply", ".glb", ".gltf"}));
+  mesh->add_option("--exposure", c.lit.exposure, "viewer colours' exposure (default: automatic)")
+      ->check(kFinite)->check(CLI::PositiveNumber);
+  mesh->add_option("--camera", c.render.camera, "glTF: camera JSON written as its camera (default: SCENE.camera.json)");
+  add_lit_mesh_options(*mesh, c.lit);
   add_mesh_options(*mesh, c.mesh);
   add_common(*mesh, c.common);
   return mesh;
@@ -316,27 +356,30 @@ CLI::App* add_mesh_command(CLI::App& app, Cli& c) {
 
 /// --camera, --width, --height and --png, shared by render and reference.
 void add_image_options(CLI::App& cmd, RenderCli& r) {
-  cmd.add_option("--png", r.png, "also write a tone-mapped sRGB PNG");
+  cmd.get_option("--output")->check(extension_in({".exr", ".png"}));
+  cmd.add_option("--png", r.png, "also write a tone-mapped sRGB PNG")->check(extension_in({".png"}));
   cmd.add_option("--camera", r.camera, "camera JSON (default: SCENE.camera.json)");
   cmd.add_option("--width", r.width, "image width")->check(CLI::Range(1, 16384));
   cmd.add_option("--height", r.height, "image height")->check(CLI::Range(1, 16384));
 }
 
 CLI::App* add_render_command(CLI::App& app, Cli& c) {
-  auto* render = add_command(app, c, "render", "full pipeline (SCENE.obj) or re-render (LIT.ply) to an image", "input", "SCENE.obj or LIT.ply", "IMAGE.exr (linear radiance)");
+  auto* render = add_command(app, c, "render", "full pipeline (SCENE.obj) or re-render (LIT.ply) to an image", "input", "SCENE.obj or LIT.ply|glb|gltf", "IMAGE.exr (linear radiance) or IMAGE.png (sRGB)");
   add_image_options(*render, c.render);
   render->add_option("--spp", c.render.spp, "samples per pixel, stratified (default 16)")
       ->check(CLI::Range(1, 65536));
   render->add_option("--exposure", c.render.exposure, "PNG exposure (default: automatic)")
       ->check(kFinite)->check(CLI::PositiveNumber);
-  render->add_option("--lit-mesh", c.render.lit_out, "also write the lit mesh (PLY)");
+  render->add_option("--lit-mesh", c.render.lit_out, "also write the lit mesh (PLY or glTF, by the extension)")
+      ->check(extension_in({".ply", ".glb", ".gltf"}));
+  add_lit_mesh_options(*render, c.lit);
   add_mesh_options(*render, c.mesh);
   add_common(*render, c.common);
   return render;
 }
 
 CLI::App* add_reference_command(CLI::App& app, Cli& c) {
-  auto* ref = add_command(app, c, "reference", "path-traced reference image of a diffuse scene", "scene", "SCENE.obj", "REF.exr");
+  auto* ref = add_command(app, c, "reference", "path-traced reference image of a diffuse scene", "scene", "SCENE.obj", "REF.exr or REF.png");
   add_image_options(*ref, c.render);
   ref->add_option("--spp", c.pt.spp, "samples per pixel (default 256)")->check(CLI::Range(1, 1 << 24));
   ref->add_option("--seed", c.pt.seed, "random seed")->check(kUnsigned);
@@ -355,9 +398,9 @@ CLI::App* add_svg_command(CLI::App& app, Cli& c) {
 }
 
 CLI::App* add_compare_command(CLI::App& app, Cli& c) {
-  auto* cmp = app.add_subcommand("compare", "mean relative error of A.exr against reference B.exr");
-  cmp->add_option("a", c.input, "A.exr")->required();
-  cmp->add_option("reference", c.other, "B.exr")->required();
+  auto* cmp = app.add_subcommand("compare", "mean relative error of image A against reference B (EXR, or PNG as sRGB)");
+  cmp->add_option("a", c.input, "A.exr or A.png")->required();
+  cmp->add_option("reference", c.other, "B.exr or B.png")->required();
   cmp->add_option("--diff", c.compare.diff, "also write a false-colour relative-difference PNG");
   cmp->add_option("--diff-scale", c.compare.diff_scale, "relative difference shown at full colour (default 0.1)")
       ->check(kFinite)->check(CLI::PositiveNumber);
@@ -408,8 +451,8 @@ int run(int argc, char** argv) {
   if (c.common.threads > 0)
     threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
                                                     std::size_t(c.common.threads));
-  if (*mesh) return cmd_mesh(c.input, c.output, c.mesh, c.common);
-  if (*render) return cmd_render(c.input, c.output, c.mesh, c.render, c.common);
+  if (*mesh) return cmd_mesh(c);
+  if (*render) return cmd_render(c);
   if (*ref) return cmd_reference(c.input, c.output, c.render, c.pt);
   if (*err) return cmd_error(c.input, c.other, c.error);
   if (*svg) return cmd_svg(c);

@@ -38,6 +38,11 @@ double auto_exposure(const std::vector<Rgb>& radiance);
 
 /// 8-bit sRGB PNG of the image × exposure, written atomically.
 void write_png(const std::string& path, const Image& image, double exposure);
+/// Reads a PNG (any bit depth, grey or colour; alpha dropped) as linear
+/// values in [0, 1], undoing the sRGB transfer. Throws InputError.
+Image read_png(const std::string& path);
+/// read_png for a .png path (any case), read_exr otherwise.
+Image read_image(const std::string& path);
 
 /// Box-filtered image: each output pixel is the mean of a factor x factor
 /// block (partial blocks at the right and bottom edges are averaged as they are).

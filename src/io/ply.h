@@ -22,6 +22,11 @@ struct PlyWriteOptions {
 void write_ply(const std::string& path, const Mesh& mesh, std::span<const int> polygon_obj_face = {},
                const PlyWriteOptions& options = {});
 
+/// What both lit-mesh writers refuse before a byte is written: sizes that
+/// disagree, indices out of range, a polygon with no OBJ face, NaN or Inf.
+/// Throws RunError naming `path`.
+void check_lit_mesh(const std::string& path, const Mesh& mesh, std::span<const int> polygon_obj_face);
+
 /// Reads a PLY written by write_ply (or any triangle PLY with the same
 /// properties; ASCII or binary). triangle_polygon gets the file's `polygon`
 /// values (0 when absent), vertex_polygon is derived from the faces,

@@ -11,6 +11,7 @@
 #include "io/atomic_file.h"
 #include "io/image.h"
 #include "util/error.h"
+#include "util/path.h"
 
 namespace penumbra {
 
@@ -19,6 +20,8 @@ double linear_to_srgb(double v) {
   if (v >= 1) return 1;
   return v <= 0.0031308 ? 12.92 * v : 1.055 * std::pow(v, 1 / 2.4) - 0.055;
 }
+
+double srgb_to_linear(double v) { return v <= 0.04045 ? v / 12.92 : std::pow((v + 0.055) / 1.055, 2.4); }
 
 unsigned char tonemap_channel(double radiance, double exposure) {
   return static_cast<unsigned char>(std::lround(255 * linear_to_srgb(radiance * exposure)));
@@ -103,6 +106,29 @@ void write_png(const std::string& path, const Image& image, double exposure) {
     for (int c = 0; c < 3; ++c) rgb[3 * i + std::size_t(c)] = tonemap_channel(image.pixels[i][c], exposure);
   write_atomically(
       path, [&](const std::string& tmp) { write_png_file(path, tmp, image.width, image.height, rgb); });
+}
+
+Image read_png(const std::string& path) {
+  png_image png{};
+  png.version = PNG_IMAGE_VERSION;
+  if (!png_image_begin_read_from_file(&png, path.c_str()))
+    throw InputError(path, 0, std::string("not a readable PNG: ") + png.message);
+  png.format = PNG_FORMAT_RGB;
+  std::vector<unsigned char> rgb(PNG_IMAGE_SIZE(png));
+  if (!png_image_finish_read(&png, nullptr, rgb.data(), 0, nullptr)) {
+    png_image_free(&png);
+    throw InputError(path, 0, std::string("broken PNG: ") + png.message);
+  }
+  double linear[256];
+  for (int i = 0; i < 256; ++i) linear[i] = srgb_to_linear(i / 255.0);
+  Image image(int(png.width), int(png.height));
+  for (std::size_t i = 0; i < image.pixels.size(); ++i)
+    image.pixels[i] = Rgb(float(linear[rgb[3 * i]]), float(linear[rgb[3 * i + 1]]), float(linear[rgb[3 * i + 2]]));
+  return image;
+}
+
+Image read_image(const std::string& path) {
+  return lower_extension(path) == ".png" ? read_png(path) : read_exr(path);
 }
 
 /// Relative L1 error. When the reference is all zero the result is 0 if `a`

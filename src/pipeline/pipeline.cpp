@@ -221,22 +221,24 @@ Image render_lit_mesh(const Mesh& mesh, const CameraSpec& spec, int spp, double*
   return img;
 }
 
+std::optional<CameraSpec> find_camera(const std::string& scene_path, const std::string& explicit_path) {
+  if (!explicit_path.empty()) return load_camera(explicit_path);
+  if (auto beside = camera_beside(scene_path)) return load_camera(*beside);
+  return std::nullopt;
+}
+
 CameraSpec resolve_camera(const std::string& scene_path, const std::string& explicit_path, int width,
                           int height) {
-  CameraSpec cam;
-  if (!explicit_path.empty()) {
-    cam = load_camera(explicit_path);
-  } else if (auto beside = camera_beside(scene_path)) {
-    cam = load_camera(*beside);
-  } else {
+  std::optional<CameraSpec> cam = find_camera(scene_path, explicit_path);
+  if (!cam) {
     const std::filesystem::path p(scene_path);
     throw InputError(scene_path, 0,
                      "no camera: pass --camera CAM.json or put " +
                          (p.parent_path() / p.stem()).string() + ".camera.json beside the scene");
   }
-  if (width > 0) cam.width = width;
-  if (height > 0) cam.height = height;
-  return cam;
+  if (width > 0) cam->width = width;
+  if (height > 0) cam->height = height;
+  return *cam;
 }
 
 }  // namespace penumbra

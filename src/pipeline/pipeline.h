@@ -87,8 +87,36 @@ LitScene run_mesh_stage(Scene scene, const MeshCommandOptions& options);
 /// OBJ face index of each scene polygon, for the PLY `polygon` property.
 std::vector<int> polygon_obj_faces(const Scene& scene);
 
+enum class LitMeshFormat { ply, glb, gltf };
+/// The lit-mesh format `path` names by its extension (.ply, .glb, .gltf, in
+/// any case). Throws InputError naming the path for any other.
+LitMeshFormat lit_mesh_format(const std::string& path);
+
+/// How the lit mesh is written besides its format.
+struct LitMeshOutput {
+  double exposure = 0;  // <= 0: lit_mesh_exposure
+  std::string unit;     // glTF: the scene's unit (m, cm, mm, km, in, ft); empty: guessed, with a warning
+  std::string up;       // glTF: the scene's up axis, y or z; empty: guessed (a warning when z)
+  std::optional<CameraSpec> camera;  // glTF: written as its camera when given
+};
+/// Throws InputError naming the option when `out` names an unknown unit or axis.
+void check_lit_mesh_output(const LitMeshOutput& out);
+
+/// The automatic exposure of a lit mesh: auto_exposure of its vertices'
+/// radiance B / pi (the rule `render` applies to an image's pixels).
+double lit_mesh_exposure(const Mesh& mesh);
+
+/// Writes the lit mesh atomically as PLY or glTF, by the extension of `path`.
+void write_lit_mesh(const std::string& path, const LitScene& lit, const LitMeshOutput& out);
+
+/// Reads a lit mesh written by write_lit_mesh (PLY or glTF, by extension).
+Mesh read_lit_mesh(const std::string& path);
+
 /// Renders a lit mesh (from run_mesh_stage or read_ply) with `camera`.
 Image render_lit_mesh(const Mesh& mesh, const CameraSpec& camera, int spp, double* seconds = nullptr);
+
+/// `explicit_path`'s camera, else SCENE.camera.json's, else none.
+std::optional<CameraSpec> find_camera(const std::string& scene_path, const std::string& explicit_path);
 
 /// The camera for a scene or lit mesh: `explicit_path`, else SCENE.camera.json
 /// beside it; width/height overridden when > 0. Throws InputError when none.

@@ -1,0 +1,450 @@
+// The lit mesh as glTF 2.0 (README.md, section 'File formats').
+//
+// One mesh of one triangle primitive, non-interleaved float attributes:
+// POSITION (metres, +Y up, relative to the mesh node's translation so that
+// float keeps its precision far from the origin), COLOR_0 (linear radiance
+// after the recorded exposure, clamped to [0, 1]), _RADIOSITY (B in W/m^2,
+// unclamped) and _POLYGON (the OBJ face), with 32-bit indices. The material
+// is unlit (KHR_materials_unlit) so that viewers show the light as solved.
+// The scene's camera, when there is one, is a second node.
+#include "io/gltf.h"
+
+#include <algorithm>
+#include <array>
+#include <bit>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+#include "io/atomic_file.h"
+#include "io/ply.h"
+#include "util/error.h"
+#include "util/path.h"
+#include "util/text_file.h"
+
+namespace penumbra {
+namespace {
+
+static_assert(std::endian::native == std::endian::little, "glTF buffers are copied in native byte order");
+
+using nlohmann::json;
+constexpr double kPi = 3.14159265358979323846;
+constexpr int kFloat = 5126, kUnsignedInt = 5125;
+constexpr int kArrayBuffer = 34962, kElementArrayBuffer = 34963;
+constexpr std::uint32_t kMagic = 0x46546C67, kJsonChunk = 0x4E4F534A, kBinChunk = 0x004E4942;
+
+bool is_binary(const std::string& path) { return lower_extension(path) == ".glb"; }
+
+/// Scene coordinates to glTF's: a +Z-up scene turned -90 degrees about X
+/// (a rotation, so windings and handedness are kept), then metres.
+Vec3 to_gltf(const Vec3& p, const GltfWriteOptions& o) {
+  const Vec3 q = o.z_up ? Vec3{p.x, p.z, -p.y} : p;
+  return q * o.metres_per_unit;
+}
+
+Vec3 from_gltf(const Vec3& q, double metres_per_unit, bool z_up) {
+  const Vec3 p = q / metres_per_unit;
+  return z_up ? Vec3{p.x, -p.z, p.y} : p;
+}
+
+/// The binary buffer and the views and accessors into it.
+struct Buffer {
+  std::string bytes;
+  json views = json::array(), accessors = json::array();
+
+  int add(const void* data, std::size_t size, int target) {
+    bytes.resize((bytes.size() + 3) / 4 * 4, '\0');  // every view 4-byte aligned
+    views.push_back({{"buffer", 0}, {"byteOffset", bytes.size()}, {"byteLength", size}, {"target", target}});
+    bytes.append(static_cast<const char*>(data), size);
+    return int(views.size()) - 1;
+  }
+  int accessor(const void* data, std::size_t count, int component, const char* type, int target) {
+    const std::size_t width = std::string_view(type) == "VEC3" ? 3 : 1;
+    const int view = add(data, count * width * 4, target);
+    accessors.push_back({{"bufferView", view}, {"componentType", component}, {"count", count}, {"type", type}});
+    return int(accessors.size()) - 1;
+  }
+};
+
+std::vector<float> floats(std::size_t n, const auto& value_of) {
+  std::vector<float> out;
+  out.reserve(3 * n);
+  for (std::size_t v = 0; v < n; ++v)
+    for (int a = 0; a < 3; ++a) out.push_back(float(value_of(v)[a]));
+  return out;
+}
+
+/// POSITION relative to `origin`, with the min and max glTF requires (taken
+/// from the floats as written, so they match the data exactly).
+int add_positions(Buffer& buf, const Mesh& mesh, const GltfWriteOptions& o, const Vec3& origin) {
+  const std::vector<float> p =
+      floats(mesh.vertex_count(), [&](std::size_t v) { return to_gltf(mesh.positions[v], o) - origin; });
+  std::array<float, 3> lo{p[0], p[1], p[2]}, hi = lo;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    lo[i % 3] = std::min(lo[i % 3], p[i]);
+    hi[i % 3] = std::max(hi[i % 3], p[i]);
+  }
+  const int a = buf.accessor(p.data(), mesh.vertex_count(), kFloat, "VEC3", kArrayBuffer);
+  buf.accessors[a]["min"] = lo;
+  buf.accessors[a]["max"] = hi;
+  return a;
+}
+
+json attributes(Buffer& buf, const Mesh& mesh, std::span<const int> obj_face, const GltfWriteOptions& o,
+                const Vec3& origin) {
+  const auto radiosity = [&](std::size_t v) { return mesh.radiosity.empty() ? Rgb() : mesh.radiosity[v]; };
+  const std::vector<float> b = floats(mesh.vertex_count(), radiosity);
+  std::vector<float> colour(b.size());
+  for (std::size_t i = 0; i < b.size(); ++i)
+    colour[i] = float(std::clamp(double(b[i]) / kPi * o.exposure, 0.0, 1.0));
+  std::vector<float> polygon(mesh.vertex_count());
+  for (std::size_t v = 0; v < polygon.size(); ++v) {
+    const int p = v < mesh.vertex_polygon.size() ? mesh.vertex_polygon[v] : 0;
+    polygon[v] = float(obj_face.empty() || p < 0 ? p : obj_face[std::size_t(p)]);
+  }
+  const std::size_t n = mesh.vertex_count();
+  return {{"POSITION", add_positions(buf, mesh, o, origin)},
+          {"COLOR_0", buf.accessor(colour.data(), n, kFloat, "VEC3", kArrayBuffer)},
+          {"_RADIOSITY", buf.accessor(b.data(), n, kFloat, "VEC3", kArrayBuffer)},
+          {"_POLYGON", buf.accessor(polygon.data(), n, kFloat, "SCALAR", kArrayBuffer)}};
+}
+
+/// The unit quaternion (x, y, z, w) of the rotation whose columns are the
+/// orthonormal right-handed basis (x, y, z) (Shoemake 1985).
+std::array<double, 4> quaternion(const Vec3& x, const Vec3& y, const Vec3& z) {
+  const double trace = x.x + y.y + z.z;
+  std::array<double, 4> q{};
+  if (trace > 0) {
+    const double s = 2 * std::sqrt(1 + trace);
+    q = {(y.z - z.y) / s, (z.x - x.z) / s, (x.y - y.x) / s, s / 4};
+  } else if (x.x >= y.y && x.x >= z.z) {
+    const double s = 2 * std::sqrt(1 + x.x - y.y - z.z);
+    q = {s / 4, (y.x + x.y) / s, (z.x + x.z) / s, (y.z - z.y) / s};
+  } else if (y.y >= z.z) {
+    const double s = 2 * std::sqrt(1 + y.y - x.x - z.z);
+    q = {(y.x + x.y) / s, s / 4, (z.y + y.z) / s, (z.x - x.z) / s};
+  } else {
+    const double s = 2 * std::sqrt(1 + z.z - x.x - y.y);
+    q = {(z.x + x.z) / s, (z.y + y.z) / s, s / 4, (x.y - y.x) / s};
+  }
+  const double len = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+  for (double& c : q) c /= len;
+  return q;
+}
+
+/// The camera node: glTF cameras look down their local -Z with +Y up.
+/// `size` is the scene's extent in metres, for the clip distances.
+std::pair<json, json> camera(const GltfView& view, const GltfWriteOptions& o, double size) {
+  const Vec3 eye = to_gltf(view.eye, o);
+  const Vec3 back = normalize(eye - to_gltf(view.look_at, o));
+  const Vec3 up_hint = o.z_up ? Vec3{view.up.x, view.up.z, -view.up.y} : view.up;
+  const Vec3 right = normalize(cross(up_hint, back));
+  const double reach = length(eye) + size;  // covers the scene from the eye, wherever the eye is
+  json cam = {{"type", "perspective"},
+              {"perspective",
+               {{"yfov", view.fov_y_deg * kPi / 180}, {"aspectRatio", view.aspect},
+                {"znear", 1e-3 * size}, {"zfar", 4 * reach}}}};
+  json node = {{"name", "camera"}, {"camera", 0}, {"translation", {eye.x, eye.y, eye.z}},
+               {"rotation", quaternion(right, cross(back, right), back)}};
+  return {cam, node};
+}
+
+json document(Buffer& buf, const Mesh& mesh, std::span<const int> obj_face, const GltfWriteOptions& o) {
+  Bounds3 box;
+  for (const Vec3& p : mesh.positions) box.extend(to_gltf(p, o));
+  const Vec3 origin = (box.lo + box.hi) * 0.5;
+  const double size = std::max(length(box.hi - box.lo), 1e-30);
+  json primitive = {{"attributes", attributes(buf, mesh, obj_face, o, origin)}, {"mode", 4}, {"material", 0}};
+  std::vector<std::uint32_t> indices;
+  for (const auto& t : mesh.triangles)
+    for (int i : t) indices.push_back(std::uint32_t(i));
+  primitive["indices"] = buf.accessor(indices.data(), indices.size(), kUnsignedInt, "SCALAR", kElementArrayBuffer);
+  json j;
+  j["asset"] = {{"version", "2.0"}, {"generator", "Penumbra " + o.version},
+                {"extras", {{"penumbra_version", o.version}, {"exposure", o.exposure},
+                            {"unit", o.unit}, {"metres_per_unit", o.metres_per_unit},
+                            {"scene_up_axis", o.z_up ? "+Z" : "+Y"},
+                            {"COLOR_0", "clamp(exposure * radiance, 0, 1), linear"},
+                            {"_RADIOSITY", "radiosity B = pi * radiance, W/m^2"},
+                            {"_POLYGON", "0-based OBJ face"}}}};
+  j["extensionsUsed"] = {"KHR_materials_unlit"};
+  j["materials"] = json::array({{{"name", "radiosity (unlit)"},
+                                 {"pbrMetallicRoughness",
+                                  {{"baseColorFactor", {1, 1, 1, 1}}, {"metallicFactor", 0}, {"roughnessFactor", 1}}},
+                                 {"extensions", {{"KHR_materials_unlit", json::object()}}}}});
+  j["meshes"] = json::array({{{"name", "lit mesh"}, {"primitives", {primitive}}}});
+  j["nodes"] = json::array({{{"name", "lit mesh"}, {"mesh", 0}, {"translation", {origin.x, origin.y, origin.z}}}});
+  if (o.camera) {
+    auto [cam, node] = camera(*o.camera, o, size);
+    j["cameras"] = json::array({cam});
+    j["nodes"].push_back(node);
+  }
+  j["scenes"] = json::array({{{"nodes", o.camera ? json{0, 1} : json{0}}}});
+  j["scene"] = 0;
+  buf.bytes.resize((buf.bytes.size() + 3) / 4 * 4, '\0');
+  j["bufferViews"] = buf.views;
+  j["accessors"] = buf.accessors;
+  return j;
+}
+
+std::string base64(const std::string& in) {
+  static constexpr char digits[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  out.reserve((in.size() + 2) / 3 * 4);
+  for (std::size_t i = 0; i < in.size(); i += 3) {
+    const std::size_t left = in.size() - i;
+    std::uint32_t n = std::uint32_t(std::uint8_t(in[i])) << 16;
+    if (left > 1) n |= std::uint32_t(std::uint8_t(in[i + 1])) << 8;
+    if (left > 2) n |= std::uint8_t(in[i + 2]);
+    out += digits[(n >> 18) & 63];
+    out += digits[(n >> 12) & 63];
+    out += left > 1 ? digits[(n >> 6) & 63] : '=';
+    out += left > 2 ? digits[n & 63] : '=';
+  }
+  return out;
+}
+
+void put32(std::string& out, std::uint32_t v) { out.append(reinterpret_cast<const char*>(&v), 4); }
+
+/// GLB: a 12-byte header, then the JSON chunk (padded with spaces) and the
+/// binary chunk (padded with zeros), each 4-byte aligned.
+std::string glb(std::string text, const std::string& bin) {
+  text.resize((text.size() + 3) / 4 * 4, ' ');
+  std::string out;
+  put32(out, kMagic);
+  put32(out, 2);
+  put32(out, std::uint32_t(12 + 8 + text.size() + 8 + bin.size()));
+  put32(out, std::uint32_t(text.size()));
+  put32(out, kJsonChunk);
+  out += text;
+  put32(out, std::uint32_t(bin.size()));
+  put32(out, kBinChunk);
+  return out + bin;
+}
+
+// ---------------------------------------------------------------- reading
+
+/// The document and its binary buffer (the GLB chunk, or buffer 0's data
+/// URI or file beside the document).
+struct Source {
+  std::string path;
+  json doc;
+  std::string bin;
+  [[noreturn]] void fail(const std::string& message) const { throw InputError(path, 0, message); }
+};
+
+std::uint32_t get32(const std::string& s, std::size_t at) {
+  std::uint32_t v = 0;
+  std::memcpy(&v, s.data() + at, 4);
+  return v;
+}
+
+std::string unbase64(const Source& src, std::string_view in) {
+  std::string out;
+  std::uint32_t acc = 0;
+  int bits = 0;
+  for (char c : in) {
+    if (c == '=') break;
+    const char* at = std::strchr("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/", c);
+    if (c == '\0' || !at) src.fail("buffer 0: its data URI is not base64");
+    acc = (acc << 6) | std::uint32_t(at - "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/");
+    if ((bits += 6) >= 8) out += char((acc >> (bits -= 8)) & 0xFF);
+  }
+  return out;
+}
+
+void split_glb(Source& src, const std::string& bytes) {
+  if (bytes.size() < 20 || get32(bytes, 4) != 2) src.fail("not a glTF 2.0 binary (GLB version 2)");
+  const std::size_t json_size = get32(bytes, 12);
+  if (get32(bytes, 16) != kJsonChunk || 20 + json_size > bytes.size()) src.fail("GLB: no JSON chunk");
+  src.doc = json::parse(bytes.substr(20, json_size));
+  const std::size_t at = 20 + json_size;
+  if (at + 8 > bytes.size()) return;
+  const std::size_t bin_size = get32(bytes, at);
+  if (get32(bytes, at + 4) != kBinChunk || at + 8 + bin_size > bytes.size()) src.fail("GLB: a broken BIN chunk");
+  src.bin = bytes.substr(at + 8, bin_size);
+}
+
+void load_buffer(Source& src) {
+  const json& buffers = src.doc.value("buffers", json::array());
+  if (buffers.empty()) return;
+  const std::string uri = buffers[0].value("uri", "");
+  if (uri.rfind("data:", 0) == 0) {
+    const std::size_t comma = uri.find(";base64,");
+    if (comma == std::string::npos) src.fail("buffer 0: only base64 data URIs are read");
+    src.bin = unbase64(src, std::string_view(uri).substr(comma + 8));
+  } else if (!uri.empty()) {
+    const std::string file = (std::filesystem::path(src.path).parent_path() / uri).string();
+    if (!read_text_file(file, &src.bin)) throw InputError(file, 0, std::strerror(errno));
+  }
+  if (src.bin.size() < buffers[0].value("byteLength", std::size_t(0))) src.fail("buffer 0 is shorter than its byteLength");
+}
+
+Source parse(const std::string& path) {
+  Source src{path, {}, {}};
+  std::string bytes;
+  if (!read_text_file(path, &bytes)) src.fail(std::strerror(errno));
+  try {
+    if (bytes.size() >= 4 && get32(bytes, 0) == kMagic)
+      split_glb(src, bytes);
+    else
+      src.doc = json::parse(bytes);
+  } catch (const json::exception& e) {
+    src.fail(std::string("not glTF: ") + e.what());
+  }
+  if (!src.doc.is_object() || src.doc.value("/asset/version"_json_pointer, "") != "2.0")
+    src.fail("not glTF 2.0 (asset.version is not \"2.0\")");
+  load_buffer(src);
+  return src;
+}
+
+/// Accessor `index` as doubles, `width` per element (normalized integers to [0, 1]).
+std::vector<double> read_accessor(const Source& src, const json& index, std::size_t width) {
+  const json& a = src.doc.at("accessors").at(index.get<std::size_t>());
+  const int type = a.at("componentType");
+  constexpr std::pair<int, std::size_t> sizes[] = {{5121, 1}, {5123, 2}, {5125, 4}, {5126, 4}};
+  const auto* size = std::find_if(std::begin(sizes), std::end(sizes), [&](auto p) { return p.first == type; });
+  if (size == std::end(sizes) || !a.contains("bufferView")) src.fail("an accessor of an unsupported kind");
+  const std::size_t count = a.at("count"), columns = a.at("type") == "SCALAR" ? 1 : a.at("type") == "VEC4" ? 4 : 3;
+  const json& view = src.doc.at("bufferViews").at(a["bufferView"].get<std::size_t>());
+  const std::size_t stride = view.value("byteStride", columns * size->second);
+  const std::size_t start = view.value("byteOffset", std::size_t(0)) + a.value("byteOffset", std::size_t(0));
+  if (columns < width || (count > 0 && start + (count - 1) * stride + columns * size->second > src.bin.size()))
+    src.fail("accessor " + index.dump() + " reaches past its buffer");
+  const double scale = a.value("normalized", false) ? 1.0 / double((1ull << (8 * size->second)) - 1) : 1.0;
+  std::vector<double> out;
+  out.reserve(count * width);
+  for (std::size_t i = 0; i < count; ++i)
+    for (std::size_t c = 0; c < width; ++c) {
+      const char* at = src.bin.data() + start + i * stride + c * size->second;
+      std::uint32_t u = 0;
+      float f = 0;
+      std::memcpy(type == kFloat ? static_cast<void*>(&f) : &u, at, size->second);
+      out.push_back(type == kFloat ? double(f) : double(u) * scale);
+    }
+  return out;
+}
+
+using Matrix = std::array<double, 16>;  // column-major, as glTF
+
+Matrix multiply(const Matrix& a, const Matrix& b) {
+  Matrix m{};
+  for (int c = 0; c < 4; ++c)
+    for (int r = 0; r < 4; ++r)
+      for (int k = 0; k < 4; ++k) m[c * 4 + r] += a[k * 4 + r] * b[c * 4 + k];
+  return m;
+}
+
+/// A node's local transform: its matrix, or translation * rotation * scale.
+Matrix local_transform(const json& node) {
+  if (node.contains("matrix")) return node["matrix"].get<Matrix>();
+  const auto t = node.value("translation", std::array<double, 3>{0, 0, 0});
+  const auto q = node.value("rotation", std::array<double, 4>{0, 0, 0, 1});
+  const auto s = node.value("scale", std::array<double, 3>{1, 1, 1});
+  const double x = q[0], y = q[1], z = q[2], w = q[3];
+  const Matrix r = {1 - 2 * (y * y + z * z), 2 * (x * y + z * w), 2 * (x * z - y * w), 0,
+                    2 * (x * y - z * w), 1 - 2 * (x * x + z * z), 2 * (y * z + x * w), 0,
+                    2 * (x * z + y * w), 2 * (y * z - x * w), 1 - 2 * (x * x + y * y), 0,
+                    t[0], t[1], t[2], 1};
+  Matrix m = r;
+  for (int c = 0; c < 3; ++c)
+    for (int k = 0; k < 3; ++k) m[c * 4 + k] *= s[std::size_t(c)];
+  return m;
+}
+
+Vec3 apply(const Matrix& m, const Vec3& p) {
+  return {m[0] * p.x + m[4] * p.y + m[8] * p.z + m[12], m[1] * p.x + m[5] * p.y + m[9] * p.z + m[13],
+          m[2] * p.x + m[6] * p.y + m[10] * p.z + m[14]};
+}
+
+/// How glTF positions go back to the scene's: Penumbra's own files say.
+struct Reading {
+  double metres_per_unit = 1, exposure = 1;
+  bool z_up = false;
+};
+
+void append_primitive(const Source& src, const json& prim, const Matrix& m, const Reading& r, Mesh& mesh) {
+  if (prim.value("mode", 4) != 4) src.fail("a primitive that is not a triangle list (mode 4)");
+  const json& at = prim.at("attributes");
+  if (!at.contains("_RADIOSITY") && !at.contains("COLOR_0"))
+    src.fail("a primitive with neither _RADIOSITY nor COLOR_0: there is no light to show");
+  const std::vector<double> p = read_accessor(src, at.at("POSITION"), 3);
+  const bool exact = at.contains("_RADIOSITY");
+  const std::vector<double> b = read_accessor(src, at.at(exact ? "_RADIOSITY" : "COLOR_0"), 3);
+  const std::size_t n = p.size() / 3, base = mesh.vertex_count();
+  std::vector<double> poly = at.contains("_POLYGON") ? read_accessor(src, at["_POLYGON"], 1) : std::vector<double>(n, 0);
+  if (b.size() != p.size() || poly.size() != n) src.fail("a primitive whose attributes differ in count");
+  const double to_b = exact ? 1.0 : kPi / r.exposure;
+  for (std::size_t v = 0; v < n; ++v) {
+    mesh.positions.push_back(from_gltf(apply(m, {p[3 * v], p[3 * v + 1], p[3 * v + 2]}), r.metres_per_unit, r.z_up));
+    mesh.radiosity.push_back(Rgb(float(b[3 * v] * to_b), float(b[3 * v + 1] * to_b), float(b[3 * v + 2] * to_b)));
+    mesh.vertex_polygon.push_back(int(poly[v]));
+  }
+  std::vector<double> idx;
+  if (prim.contains("indices")) idx = read_accessor(src, prim["indices"], 1);
+  else for (std::size_t v = 0; v < n; ++v) idx.push_back(double(v));
+  for (std::size_t t = 0; t + 2 < idx.size(); t += 3) {
+    std::array<int, 3> tri{};
+    for (int k = 0; k < 3; ++k) {
+      if (idx[t + std::size_t(k)] >= double(n)) src.fail("an index past the primitive's vertices");
+      tri[std::size_t(k)] = int(base + std::size_t(idx[t + std::size_t(k)]));
+    }
+    mesh.triangles.push_back(tri);
+    mesh.triangle_polygon.push_back(mesh.vertex_polygon[std::size_t(tri[0])]);
+  }
+}
+
+void append_node(const Source& src, std::size_t index, const Matrix& parent, const Reading& r, Mesh& mesh, int depth) {
+  const json& nodes = src.doc.at("nodes");
+  if (index >= nodes.size() || depth > 64) src.fail("a node index out of range, or nodes nested past 64 levels");
+  const json& node = nodes[index];
+  const Matrix m = multiply(parent, local_transform(node));
+  if (node.contains("mesh"))
+    for (const json& prim : src.doc.at("meshes").at(node["mesh"].get<std::size_t>()).at("primitives"))
+      append_primitive(src, prim, m, r, mesh);
+  for (const json& child : node.value("children", json::array())) append_node(src, child, m, r, mesh, depth + 1);
+}
+
+}  // namespace
+
+void write_gltf(const std::string& path, const Mesh& mesh, std::span<const int> obj_face, const GltfWriteOptions& o) {
+  check_lit_mesh(path, mesh, obj_face);
+  if (mesh.triangle_count() == 0) throw RunError(path + ": the lit mesh has no triangles to write");
+  if (!(o.exposure >= 0) || !std::isfinite(o.exposure) || !(o.metres_per_unit > 0) ||
+      !std::isfinite(o.metres_per_unit))
+    throw RunError(path + ": exposure and unit must be finite and positive");
+  Buffer buf;
+  json j = document(buf, mesh, obj_face, o);
+  const bool binary = is_binary(path);
+  json buffer = {{"byteLength", buf.bytes.size()}};
+  if (!binary) buffer["uri"] = "data:application/octet-stream;base64," + base64(buf.bytes);
+  j["buffers"] = json::array({buffer});
+  write_file_atomically(path, binary ? glb(j.dump(), buf.bytes) : j.dump(1) + "\n");
+}
+
+Mesh read_gltf(const std::string& path) {
+  const Source src = parse(path);
+  const json extras = src.doc["asset"].value("extras", json::object());
+  Reading r;
+  r.metres_per_unit = extras.value("metres_per_unit", 1.0);
+  r.exposure = extras.value("exposure", 1.0);
+  r.z_up = extras.value("scene_up_axis", "+Y") == "+Z";
+  if (!(r.metres_per_unit > 0) || !(r.exposure > 0)) src.fail("asset.extras: metres_per_unit and exposure must be positive");
+  Mesh mesh;
+  try {
+    const Matrix identity = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+    const json& scene = src.doc.at("scenes").at(src.doc.value("scene", std::size_t(0)));
+    for (const json& n : scene.value("nodes", json::array())) append_node(src, n, identity, r, mesh, 0);
+  } catch (const json::exception& e) {
+    src.fail(std::string("a glTF field is missing or of the wrong type: ") + e.what());
+  }
+  if (mesh.triangle_count() == 0) src.fail("no triangles in its default scene");
+  for (std::size_t v = 0; v < mesh.vertex_count(); ++v)
+    if (!is_finite(mesh.positions[v]) || !mesh.radiosity[v].finite() || std::min({mesh.radiosity[v].r, mesh.radiosity[v].g, mesh.radiosity[v].b}) < 0)
+      src.fail("vertex " + std::to_string(v) + " has a position or radiosity that is not finite and non-negative");
+  return mesh;
+}
+
+}  // namespace penumbra
