@@ -152,7 +152,8 @@ TEST(Cli, NonFiniteNumbersAreRefusedByName) {
       {"mesh a.obj -o b.ply", "--max-edge"},           {"mesh a.obj -o b.ply", "--tolerance"},
       {"mesh a.obj -o b.ply", "--link-epsilon"},       {"mesh a.obj -o b.ply", "--adaptive-tolerance"},
       {"render a.obj -o b.exr", "--exposure"},         {"reference a.obj -o b.exr", "--exposure"},
-      {"compare a.exr b.exr", "--diff-scale"}};
+      {"compare a.exr b.exr", "--diff-scale"},         {"mesh a.obj -o b.ply", "--mesh-tolerance"},
+      {"mesh a.obj -o b.ply", "--exposure"}};
   for (const auto& [command, option] : options)
     for (const char* value : {"nan", "inf", "-inf"}) {
       const RunResult r = test::run_penumbra(command + " " + option + " " + value, dir);
@@ -161,6 +162,15 @@ TEST(Cli, NonFiniteNumbersAreRefusedByName) {
     }
   EXPECT_FALSE(std::filesystem::exists(dir.file("b.ply")));
   EXPECT_FALSE(std::filesystem::exists(dir.file("b.exr")));
+}
+
+TEST(Cli, VertexBudgetsOutsideTheRangeAreRefused) {
+  TempDir dir;
+  for (const char* value : {"0", "-5", "1e9", "abc", "20000000"}) {
+    const RunResult r = test::run_penumbra(std::string("mesh a.obj -o b.ply --vertices ") + value, dir);
+    EXPECT_EQ(r.exit_code, 2) << value;
+    EXPECT_NE(r.err.find("--vertices"), std::string::npos) << r.err;
+  }
 }
 
 TEST(Cli, NegativeSeedsAreRefused) {

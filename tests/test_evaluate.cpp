@@ -16,6 +16,7 @@
 #include "pipeline/evaluate.h"
 #include "pipeline/pipeline.h"
 #include "scene/obj_loader.h"
+#include "support/ratchet.h"
 #include "support/run.h"
 #include "support/scene_builder.h"
 
@@ -119,6 +120,67 @@ TEST(Evaluate, DiscontinuityMeshBeatsCoarseUniformInAContactShadow) {
   std::cout << "[ figures  ] box_on_floor, max_edge 0.5: L1 uniform " << u.overall.l1 << " discontinuity "
             << e.overall.l1 << "; penumbra L1 uniform " << u.penumbra.l1 << " discontinuity " << e.penumbra.l1
             << "\n";
+}
+
+/// --vertices N and --mesh-tolerance T (MeshCommandOptions::vertex_budget,
+/// mesh_tolerance), measured by evaluate_lit_mesh at random points against
+/// the exact direct light.
+MeshCommandOptions budget(std::size_t vertices, MeshMethod method = MeshMethod::discontinuity) {
+  MeshCommandOptions o;
+  o.mesh = method;
+  o.vertex_budget = vertices;
+  return o;
+}
+
+TEST(VertexBudget, IsKeptAndSpent) {
+  const Scene s = load_obj(test::source_path("scenes/box_on_floor.obj"));
+  TempDir dir;
+  for (MeshMethod m : {MeshMethod::discontinuity, MeshMethod::uniform})
+    for (std::size_t n : {1500u, 5000u}) {
+      const std::size_t v = lit_mesh(s, budget(n, m), dir).vertex_count();
+      EXPECT_LE(v, n) << (m == MeshMethod::uniform ? "uniform" : "discontinuity");
+      EXPECT_GE(double(v), 0.9 * double(n)) << (m == MeshMethod::uniform ? "uniform" : "discontinuity");
+    }
+}
+
+TEST(VertexBudget, MoreVerticesLessErrorAndFarBelowUniform) {
+  const Scene s = load_obj(test::source_path("scenes/box_on_floor.obj"));
+  TempDir dir;
+  double prev = HUGE_VAL;
+  for (std::size_t n : {800u, 2000u, 5000u}) {
+    const Evaluation e = evaluate_lit_mesh(s, lit_mesh(s, budget(n), dir), "b.ply", points(20000));
+    EXPECT_LT(e.overall.l1, prev) << n << " vertices";
+    prev = e.overall.l1;
+  }
+  const Evaluation d = evaluate_lit_mesh(s, lit_mesh(s, budget(3000), dir), "d.ply", points(20000));
+  const Evaluation u =
+      evaluate_lit_mesh(s, lit_mesh(s, budget(3000, MeshMethod::uniform), dir), "u.ply", points(20000));
+  // Measured 3.18x overall and 4.07x in the penumbra when this landed.
+  test::ratchet_at_least("box_on_floor, 3000 vertices: uniform L1 / discontinuity L1", u.overall.l1 / d.overall.l1,
+                         3.18, 0.85, 10);
+  test::ratchet_at_least("box_on_floor, 3000 vertices: the same in the penumbra", u.penumbra.l1 / d.penumbra.l1, 4.07,
+                         0.85, 10);
+}
+
+TEST(VertexBudget, ToleranceIsMetAsMeasured) {
+  TempDir dir;
+  std::vector<std::string> warnings;
+  const Scene bof = load_obj(test::source_path("scenes/box_on_floor.obj"), {}, &warnings);
+  for (double tol : {0.004, 0.0015}) {
+    MeshCommandOptions o;
+    o.mesh_tolerance = tol;
+    o.solver.bounces = 0;
+    const LitScene lit = run_mesh_stage(bof, o);
+    EXPECT_GE(lit.estimated_error, 0);
+    EXPECT_LE(lit.estimated_error, tol);
+    write_ply(dir.file("t.ply"), lit.mesh, polygon_obj_faces(lit.scene));
+    const Evaluation e = evaluate_lit_mesh(bof, read_ply(dir.file("t.ply")), "t.ply", points(20000));
+    // The estimate is taken at centroids; the truth at random points.
+    EXPECT_LE(e.overall.l1, 2 * tol) << "estimate " << lit.estimated_error << ", " << lit.mesh.vertex_count()
+                                     << " vertices";
+    std::cout << "[ figures  ] --mesh-tolerance " << tol << ": estimated " << lit.estimated_error << ", measured L1 "
+              << e.overall.l1 << ", " << lit.mesh.vertex_count() << " vertices\n";
+  }
 }
 
 TEST(Evaluate, IndirectLightIsFlaggedAndDirectOnlySkipsUnlitReceivers) {

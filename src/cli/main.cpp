@@ -80,6 +80,11 @@ void add_mesh_options(CLI::App& app, MeshCli& m) {
                  "refine where interpolation misses exact direct light by this fraction of the receiver's peak")
       ->check(kFinite)->check(CLI::Range(1e-6, 1.0));
   app.add_flag("--stats", m.stats, "print per-stage counters on stderr");
+  app.add_option("--vertices", m.opt.vertex_budget, "vertex budget over the scene, spent worst error first")
+      ->check(kUnsigned)->check(CLI::Range(std::size_t(1), std::size_t(10000000)));
+  app.add_option("--mesh-tolerance", m.opt.mesh_tolerance,
+                 "refine until the estimated L1 error of direct light is at most this (relative)")
+      ->check(kFinite)->check(CLI::Range(1e-6, 1.0));
   app.add_option("--max-edge", m.opt.max_edge, "longest element edge, scene units (default: size/24)")
       ->check(kFinite)->check(CLI::PositiveNumber);
   app.add_option("--bounces", m.opt.solver.bounces, "indirect bounces (0: emission + direct only; default: converge)")

@@ -7,6 +7,7 @@
 
 #include "meshing/backprojection.h"
 #include "meshing/mesher.h"
+#include "pipeline/mesh_stage.h"
 #include "render/renderer.h"
 #include "scene/obj_loader.h"
 #include "util/error.h"
@@ -38,81 +39,6 @@ LitScene run_mesh_stage(const std::string& scene_path, const MeshCommandOptions&
 }
 
 namespace {
-
-/// The most elements a run may ask for by its edge length: 2e7 over the
-/// scene's area, about 10^7 vertices and several GB of mesh, links and
-/// lighting (a room of 10,000 polygons at the default edge makes 2 M). An
-/// edge that would make more is refused before any work: it is a typo or a
-/// unit mistake far more often than a wish, and left alone it runs out of
-/// memory (or, for an edge near 1e-300, overflows an integer cell count).
-constexpr double kMaxElements = 2e7;
-
-void check_element_budget(const Scene& s, double max_edge) {
-  double area = 0;
-  for (const ScenePolygon& p : s.polygons) area += p.area;
-  // An equilateral triangle of edge e covers sqrt(3) / 4 e^2.
-  const double per_element = std::sqrt(3.0) / 4 * max_edge * max_edge;
-  const double elements = area / per_element;
-  if (elements <= kMaxElements) return;
-  const std::string count = std::isfinite(elements) ? fmt::format("about {:.2g}", elements) : "more than 1e308";
-  throw InputError(s.path, 0,
-                   fmt::format("--max-edge {:g} would make {} elements over the scene's area of {:.4g}, more than "
-                               "{:.0e}; use --max-edge {:.3g} or more",
-                               max_edge, count, area, kMaxElements, std::sqrt(area / (kMaxElements * std::sqrt(3.0) / 4))));
-}
-
-void copy_stats(const DiscontinuityMesh& dm, LitScene& lit) {
-  lit.discontinuities = dm.stats;
-  lit.boundary_edges.assign(dm.edges.size(), {});
-  lit.boundary_edge_kinds.assign(dm.edges.size(), {});
-  for (std::size_t p = 0; p < dm.edges.size(); ++p)
-    for (const auto& e : dm.edges[p]) {
-      lit.boundary_edges[p].push_back({e.a, e.b});
-      lit.boundary_edge_kinds[p].push_back(e.kind);
-    }
-}
-
-/// One pass of a-posteriori refinement (Cohen et al. 1986's adaptive
-/// subdivision, on the discontinuity mesh as in Lischinski, Tampieri &
-/// Greenberg 1993): on receivers some light reaches, a triangle whose centroid
-/// value, interpolated from its vertices, misses the exact direct light there
-/// by more than `tol` of the receiver's brightest vertex gets its centroid
-/// as a new vertex. Returns the number of points added to options.extra_points.
-std::size_t add_adaptive_points(const Scene& s, const Mesh& mesh, const Visibility& vis, const PairTable& pairs,
-                                const DirectOptions& dopt, double tol, DirectCache& cache, MeshingOptions& mopt,
-                                int pass) {
-  const std::size_t n = s.polygons.size();
-  // Every receiver some light reaches: shadows need it, and so does the
-  // bright patch an unoccluded light makes on a wall close to it.
-  std::vector<bool> lit(n, false);
-  for (int l : s.lights)
-    for (std::size_t r = 0; r < n; ++r) {
-      const PairClass c = pairs(l, int(r));
-      lit[r] = lit[r] || c == PairClass::partial || c == PairClass::unoccluded;
-    }
-  const std::string vertices = fmt::format("direct light (pass {})", pass);
-  const auto hv = direct_irradiance(s, mesh, vis, pairs, dopt, &cache, vertices.c_str());
-  std::vector<double> peak(n, 0.0);
-  for (std::size_t v = 0; v < mesh.vertex_count(); ++v)
-    peak[std::size_t(mesh.vertex_polygon[v])] = std::max(peak[std::size_t(mesh.vertex_polygon[v])], hv[v].mean());
-  std::vector<DirectQuery> centroids;  // seed: the triangle
-  for (std::size_t t = 0; t < mesh.triangle_count(); ++t) {
-    const int p = mesh.triangle_polygon[t];
-    if (lit[std::size_t(p)] && peak[std::size_t(p)] > 0) centroids.push_back({mesh.triangle_centroid(t), p, t});
-  }
-  const std::string test = fmt::format("adaptive test (pass {})", pass);
-  const auto exact = direct_at_all(s, centroids, vis, pairs, dopt, &cache, test.c_str());
-  mopt.extra_points.resize(n);
-  std::size_t added = 0;
-  for (std::size_t i = 0; i < centroids.size(); ++i) {  // serial: order independent of threads
-    const auto& f = mesh.triangles[centroids[i].seed];
-    const RgbD interp = (hv[std::size_t(f[0])] + hv[std::size_t(f[1])] + hv[std::size_t(f[2])]) / 3.0;
-    if (!(std::abs(exact[i].mean() - interp.mean()) > tol * peak[std::size_t(centroids[i].receiver)])) continue;
-    mopt.extra_points[std::size_t(centroids[i].receiver)].push_back(centroids[i].p);
-    ++added;
-  }
-  return added;
-}
 
 /// A partial (light, receiver) pair whose every mesh vertex sees none of the
 /// light is reported as umbra: the receiver is wholly in its shadow.
@@ -157,35 +83,8 @@ LitScene run_mesh_stage(Scene scene, const MeshCommandOptions& options) {
   const DirectOptions dopt = direct_options(options, s, pairs);
   lit.direct_method = options.direct_method == DirectMethod::exact ? "exact" : "sampled";
 
-  DirectCache cache;  // exact direct light, kept across the adaptive passes
-  MeshingOptions mopt;
-  mopt.max_edge = options.max_edge > 0 ? options.max_edge : default_max_edge(s);
-  check_element_budget(s, mopt.max_edge);
-  lit.max_edge = mopt.max_edge;
-  if (options.mesh == MeshMethod::discontinuity) {
-    lit.mesh_method = "discontinuity";
-    EventOptions eo;
-    eo.trim = options.trim_events;
-    const DiscontinuityBoundaries boundaries = trace_boundaries(s, *bvh, pairs, eo);
-    if (options.adaptive_passes > 0) mopt.stage = "triangulate (pass 1)";
-    DiscontinuityMesh dm = mesh_boundaries(s, boundaries, mopt);
-    for (int pass = 0; pass < options.adaptive_passes; ++pass) {
-      const std::size_t added =
-          add_adaptive_points(s, dm.mesh, *bvh, pairs, dopt, options.adaptive_tolerance, cache, mopt, pass + 1);
-      log_info("adaptive pass {} of {}: {} points added where interpolation misses the exact light", pass + 1,
-               options.adaptive_passes, added);
-      if (added == 0) break;
-      lit.adaptive_points += added;
-      lit.adaptive_passes_run = pass + 1;
-      mopt.stage = fmt::format("triangulate (pass {})", pass + 2);
-      dm = mesh_boundaries(s, boundaries, mopt);
-    }
-    copy_stats(dm, lit);
-    lit.mesh = std::move(dm.mesh);
-  } else {
-    lit.mesh_method = "uniform";
-    lit.mesh = mesh_uniform(s, mopt);
-  }
+  DirectCache cache;  // exact direct light, kept across the refinement passes
+  build_mesh(*bvh, pairs, dopt, options, cache, lit);
   lit.timings.mesh = t.seconds();
 
   t.reset();

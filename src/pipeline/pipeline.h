@@ -42,6 +42,16 @@ struct MeshCommandOptions {
   /// light jumps or kinks; these points fill the penumbra between them.
   int adaptive_passes = 2;
   double adaptive_tolerance = 0.005;
+  /// --vertices N: a vertex budget over the scene (0: none). The discontinuity
+  /// mesh's base takes at most half of it (its edge grows when --max-edge is
+  /// not given), then passes of worst-first refinement (by area x error of
+  /// the exact direct light, across all receivers) spend the rest; a
+  /// uniform mesh takes the edge whose mesh comes closest below N.
+  std::size_t vertex_budget = 0;
+  /// --mesh-tolerance T: refine until the estimated L1 error of the
+  /// interpolated direct light, relative to its mean where it falls, is at
+  /// most T (0: none). With a budget too, whichever is met first ends it.
+  double mesh_tolerance = 0;
 };
 
 /// The direct-light options of a run: options.direct, with the exact
@@ -72,6 +82,11 @@ struct LitScene {
   std::string direct_method;
   int adaptive_passes_run = 0;
   std::size_t adaptive_points = 0;
+  /// Under --vertices or --mesh-tolerance: the final mesh's estimated L1
+  /// error of direct light (MeshCommandOptions::mesh_tolerance); -1 otherwise.
+  double estimated_error = -1;
+  std::size_t vertex_budget = 0;  // as asked (MeshCommandOptions)
+  double mesh_tolerance = 0;
   DiscontinuityStats discontinuities;  // zero for the uniform mesher
   /// Per polygon: the constrained interior mesh edges (shadow boundaries).
   std::vector<std::vector<std::array<Vec3, 2>>> boundary_edges;

@@ -69,7 +69,9 @@ void write_report(const std::string& path, const ReportInput& in) {
                                  {"eee_candidate_pairs", d.eee_candidate_pairs}};
     j["mesh"] = {{"method", lit->mesh_method}, {"max_edge", lit->max_edge},
                  {"direct", lit->direct_method}, {"adaptive_passes", lit->adaptive_passes_run},
-                 {"adaptive_points", lit->adaptive_points}};
+                 {"adaptive_points", lit->adaptive_points}, {"vertex_budget", lit->vertex_budget},
+                 {"mesh_tolerance", lit->mesh_tolerance}};
+    if (lit->estimated_error >= 0) j["mesh"]["estimated_direct_error"] = lit->estimated_error;
     j["stage_timings_s"] = {{"events", d.events_s}, {"arrangement", d.arrangement_s},
                             {"triangulation", d.triangulation_s}};
     j["warnings"] = lit->warnings;
