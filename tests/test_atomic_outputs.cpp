@@ -167,8 +167,9 @@ bool kill_mid_write(const std::vector<std::string>& args, const std::string& out
   // Gone already: the writer finished and renamed between its first write
   // and the stop, so the output is rightly the new one; the caller retries.
   const bool caught = fs::exists(tmp_path);
-  if (caught)
+  if (caught) {
     for (const auto& [path, bytes] : earlier) EXPECT_EQ(slurp(path), bytes) << path << " while the writer is frozen";
+  }
   child.signal(SIGKILL);
   const int status = child.wait();
   if (!caught) return false;
@@ -314,6 +315,54 @@ TEST(AtomicOutputs, FullDiskRenderIsOneLineAndKeepsTheEarlierImages) {
   EXPECT_EQ(slurp(exr), old_exr);
   EXPECT_EQ(slurp(png), old_png);
   EXPECT_EQ(listing(dir.path() / "disk"), (std::vector<std::string>{"out.exr", "out.png"}));
+}
+
+// All outputs of a run commit together: a render whose lit mesh does not
+// fit on the disk leaves no new image either, though the image was written
+// first and fitted.
+TEST(AtomicOutputs, ALaterOutputFailingKeepsTheEarlierOnesOut) {
+  TempDir dir;
+  const SmallDisk disk(dir.path() / "disk", "256k");
+  if (!disk.mounted()) GTEST_SKIP() << "cannot mount a 256 KiB tmpfs (" << disk.error() << "): needs root";
+  const std::string exr = dir.file("disk/out.exr"), lit = dir.file("disk/lit.ply");
+  const test::RunResult r = test::run_penumbra("render '" + kScene + "' -o '" + exr + "' --lit-mesh '" + lit +
+                                                   "' --quiet --mesh uniform --max-edge 0.05 --bounces 0 --width 16 "
+                                                   "--height 16 --spp 1",
+                                               dir);
+  expect_one_line_disk_full(r, lit);
+  EXPECT_TRUE(listing(dir.path() / "disk").empty()) << "the EXR fitted, but its run failed: nothing lands";
+}
+
+// SIGINT and SIGTERM remove the temporaries of the outputs being written
+// (SIGKILL cannot be caught: the tests above show it leaves only a hidden
+// temporary beside the untouched output).
+TEST(AtomicOutputs, TerminatedMidWriteLeavesNoTemporary) {
+  for (int sig : {SIGTERM, SIGINT}) {
+    TempDir dir;
+    const std::string exr = dir.file("out.exr"), png = dir.file("out.png");
+    ASSERT_EQ(run(render_args(exr, png, "16")), 0);
+    const std::string old_exr = slurp(exr), old_png = slurp(png);
+    bool caught = false;
+    for (int attempt = 0; attempt < 5 && !caught; ++attempt) {
+      FolderWatch watch(dir.path());
+      ASSERT_TRUE(watch.ok());
+      Child child(render_args(exr, png, "1024"));
+      ASSERT_TRUE(child.started());
+      const auto tmp = watch.first_write(".out.png.tmp", std::chrono::seconds(300));  // the EXR is staged by now
+      ASSERT_TRUE(tmp.has_value());
+      child.signal(SIGSTOP);
+      caught = fs::exists(dir.path() / *tmp);
+      child.signal(sig);
+      child.signal(SIGCONT);
+      const int status = child.wait();
+      if (!caught) continue;  // it finished before the stop; try again
+      EXPECT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == sig) << "signal " << sig;
+    }
+    EXPECT_TRUE(caught) << "never stopped the writer before its rename";
+    EXPECT_EQ(listing(dir.path()), (std::vector<std::string>{"out.exr", "out.png"})) << "signal " << sig;
+    EXPECT_EQ(slurp(exr), old_exr);
+    EXPECT_EQ(slurp(png), old_png);
+  }
 }
 
 }  // namespace

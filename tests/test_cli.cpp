@@ -2,6 +2,9 @@
 // format "penumbra: FILE:LINE: what is wrong", and no output left behind.
 #include <gtest/gtest.h>
 
+#include <sys/stat.h>
+#include <sys/wait.h>
+
 #include <algorithm>
 #include <cctype>
 #include <filesystem>
@@ -108,6 +111,92 @@ TEST_P(CliBadInput, RefusedWithFileLineAndNoOutput) {
 }
 
 INSTANTIATE_TEST_SUITE_P(All, CliBadInput, ::testing::ValuesIn(bad_inputs()),
+                         [](const auto& info) { return std::string(info.param.name); });
+
+/// Files that are not what a command may read or write: FIFOs, folders and
+/// devices as inputs, devices, folders, inputs of the same run and each other
+/// as outputs, formats by extension. `{d}` stands for the test's folder.
+struct BadFiles {
+  const char* name;
+  std::string args;
+  int exit_code;
+  const char* fragment;
+};
+
+void PrintTo(const BadFiles& b, std::ostream* os) { *os << b.name << ": penumbra " << b.args; }
+
+std::vector<BadFiles> bad_files() {
+  const std::string scene = "{d}/scene.obj", cam = " --camera {d}/scene.camera.json";
+  return {
+      {"scene_fifo", "mesh {d}/fifo.obj -o {d}/o.ply", 1, "is a FIFO (named pipe), not a regular file"},
+      {"scene_folder", "mesh {d}/folder -o {d}/o.ply", 1, "is a folder"},
+      {"scene_device", "mesh /dev/zero -o {d}/o.ply", 1, "is a device"},
+      {"camera_fifo", "render " + scene + " -o {d}/o.exr --camera {d}/fifo.obj", 1, "FIFO"},
+      {"camera_device", "render " + scene + " -o {d}/o.exr --camera /dev/zero", 1, "is a device"},
+      {"lit_mesh_fifo", "render {d}/fifo.ply -o {d}/o.exr" + cam, 1, "FIFO"},
+      {"compare_fifo", "compare {d}/fifo.ply {d}/fifo.ply", 1, "FIFO"},
+      {"compare_folder", "compare {d}/folder {d}/folder", 1, "is a folder"},
+      {"error_device", "error " + scene + " /dev/zero", 1, "is a device"},
+      {"mtllib_fifo", "mesh {d}/pipe_mtl.obj -o {d}/o.ply", 1, "FIFO"},
+      {"output_device", "mesh " + scene + " -o {d}/null.ply", 1, "is a device"},
+      {"output_folder", "mesh " + scene + " -o {d}/folder.ply", 1, "is a folder"},
+      {"output_folder_missing", "mesh " + scene + " -o {d}/nowhere/o.ply", 1, "does not exist"},
+      {"report_over_scene", "mesh " + scene + " -o {d}/o.ply --report " + scene, 1, "also an input"},
+      {"report_over_camera", "render " + scene + " -o {d}/o.exr --report {d}/scene.camera.json", 1, "also an input"},
+      {"lit_mesh_over_input", "render {d}/old.ply -o {d}/o.exr --lit-mesh {d}/old.ply" + cam, 1, "also an input"},
+      {"png_twice", "render " + scene + " -o {d}/o.png --png {d}/o.png", 1, "named by both -o and --png"},
+      {"report_over_output", "mesh " + scene + " -o {d}/o.ply --report {d}/./o.ply", 1, "named by both"},
+      {"diff_over_input", "compare {d}/a.png {d}/a.png --diff {d}/a.png", 1, "also an input"},
+      {"lit_mesh_extension", "mesh " + scene + " -o {d}/o.obj", 2, ".ply, .glb, .gltf"},
+      {"image_extension", "render " + scene + " -o {d}/o.jpg", 2, ".exr, .png"},
+      {"png_extension", "render " + scene + " -o {d}/o.exr --png {d}/o.jpg", 2, ".png"},
+      {"unknown_command", "rendr " + scene, 2, "'rendr' is not a command"},
+  };
+}
+
+class CliBadFiles : public ::testing::TestWithParam<BadFiles> {};
+
+/// Every file of the folder with its bytes (FIFOs and folders by name only).
+std::map<std::string, std::string> snapshot(const std::filesystem::path& dir) {
+  std::map<std::string, std::string> out;
+  for (const auto& e : std::filesystem::directory_iterator(dir))
+    out[e.path().filename().string()] = e.is_regular_file() ? test::slurp(e.path().string()) : "(not a file)";
+  return out;
+}
+
+TEST_P(CliBadFiles, RefusedAtOnceAndNothingChanges) {
+  const BadFiles& b = GetParam();
+  TempDir dir;
+  dir.write("scene.obj", small_obj());
+  dir.write("scene.mtl", kMtl);
+  dir.write("scene.camera.json", kCamera);
+  dir.write("pipe_mtl.obj", small_obj("fifo.obj"));
+  dir.write("old.ply", "ply\nformat ascii 1.0\nelement vertex 0\nelement face 0\nend_header\n");
+  dir.write("a.png", "");
+  ASSERT_EQ(::mkfifo(dir.file("fifo.obj").c_str(), 0644), 0);
+  ASSERT_EQ(::mkfifo(dir.file("fifo.ply").c_str(), 0644), 0);
+  std::filesystem::create_directories(dir.file("folder"));
+  std::filesystem::create_directories(dir.file("folder.ply"));
+  std::filesystem::create_symlink("/dev/null", dir.file("null.ply"));
+  std::string args = b.args;
+  for (std::size_t at; (at = args.find("{d}")) != std::string::npos;) args.replace(at, 3, dir.path().string());
+  const auto before = snapshot(dir.path());
+  // Outside the folder: the run's own stdout and stderr must not count as
+  // outputs. `timeout` turns a hang (a FIFO opened for reading) into a failure.
+  TempDir logs;
+  const std::string out = logs.file("out.txt"), err = logs.file("err.txt");
+  const std::string cmd = "timeout 30 '" + std::string(PENUMBRA_EXE) + "' " + args + " >'" + out + "' 2>'" + err + "'";
+  const int status = std::system(cmd.c_str());
+  const int code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  const std::string stderr_text = test::slurp(err);
+  EXPECT_NE(code, 124) << "hung (killed by timeout after 30 s)";
+  EXPECT_EQ(code, b.exit_code) << stderr_text;
+  EXPECT_TRUE(stderr_text.starts_with("penumbra: ")) << stderr_text;
+  EXPECT_NE(stderr_text.find(b.fragment), std::string::npos) << stderr_text;
+  EXPECT_EQ(snapshot(dir.path()), before) << "a refused run created, changed or removed a file";
+}
+
+INSTANTIATE_TEST_SUITE_P(All, CliBadFiles, ::testing::ValuesIn(bad_files()),
                          [](const auto& info) { return std::string(info.param.name); });
 
 TEST(Cli, MissingSceneNamesTheFile) {

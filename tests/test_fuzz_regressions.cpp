@@ -73,14 +73,14 @@ TEST(FuzzRegression, MtllibNamingAFolder) {
   std::filesystem::create_directories(d.path() / "lib.mtl");
   const std::string obj = d.write("scene.obj", "mtllib lib.mtl\n" + std::string(kVerts) + "f 1 4 3 2\n");
   expect_input_error([&] { load_obj(obj); }, obj, 1, "material library 'lib.mtl' cannot be read");
-  expect_input_error([&] { load_obj(obj); }, obj, 1, "Is a directory");
+  expect_input_error([&] { load_obj(obj); }, obj, 1, "is a folder, not a file");
 }
 
 TEST(FuzzRegression, ObjThatIsAFolder) {
   TempDir d;
   const std::string obj = d.file("scene.obj");
   std::filesystem::create_directories(obj);
-  expect_input_error([&] { load_obj(obj); }, obj, 0, "cannot read OBJ file: Is a directory");
+  expect_input_error([&] { load_obj(obj); }, obj, 0, "cannot read OBJ file: is a folder, not a file");
 }
 
 // The fix also hands tinyobjloader the MTL texts the pre-scan read, so it
@@ -285,7 +285,7 @@ TEST(FuzzRegression, CameraFileThatIsAFolder) {
   TempDir d;
   const std::string cam = d.file("scene.camera.json");
   std::filesystem::create_directories(cam);
-  expect_input_error([&] { load_camera(cam); }, cam, 0, "cannot read camera file: Is a directory");
+  expect_input_error([&] { load_camera(cam); }, cam, 0, "cannot read camera file: is a folder, not a file");
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 
 #include <tbb/global_control.h>
 
+#include "io/atomic_file.h"
 #include "io/image.h"
 #include "io/ply.h"
 #include "pipeline/evaluate.h"
@@ -20,6 +21,7 @@
 #include "util/error.h"
 #include "util/log.h"
 #include "util/path.h"
+#include "util/text_file.h"
 
 namespace penumbra {
 namespace {
@@ -131,8 +133,9 @@ bool is_lit_mesh(const std::string& path) {
   return has_extension(path, ".ply") || has_extension(path, ".glb") || has_extension(path, ".gltf");
 }
 
+/// Every input is checked before any work: a regular file, within the size cap.
 void require_readable(const std::string& path) {
-  if (!std::filesystem::is_regular_file(path)) throw InputError(path, 0, "no such file");
+  if (const std::string why = input_problem(path); !why.empty()) throw InputError(path, 0, why);
 }
 
 void print_stats(const LitScene& lit) {
@@ -195,7 +198,9 @@ int cmd_reference(const std::string& input, const std::string& out, const Render
   const Scene scene = load_obj(input);
   const auto bvh = build_scene_visibility(scene);
   const Image img = path_trace(scene, *bvh, PinholeCamera(cam, cam.width, cam.height), pt);
+  OutputGroup outputs;
   write_images(out, r, img);
+  outputs.commit();
   return 0;
 }
 
@@ -265,9 +270,11 @@ int cmd_mesh(Cli& c) {
   if (lit_mesh_format(c.output) != LitMeshFormat::ply) out.camera = find_camera(c.input, c.render.camera);
   LitScene lit = run_mesh_stage(c.input, finish(c.mesh));
   if (c.mesh.stats) print_stats(lit);
+  OutputGroup outputs;
   write_lit_mesh(c.output, lit, out);
   lit.timings.total = total.seconds();
   if (!c.mesh.report.empty()) write_report(c.mesh.report, report_of(lit, "mesh", c.common.threads));
+  outputs.commit();
   log_info("wrote {}", c.output);
   return 0;
 }
@@ -280,6 +287,7 @@ int render_lit_file(const Cli& c, const CameraSpec& cam) {
   const Mesh mesh = read_lit_mesh(c.input);
   t.load = load.seconds();
   const Image img = render_lit_mesh(mesh, cam, c.render.spp, &t.render);
+  OutputGroup outputs;
   write_images(c.output, c.render, img);
   t.total = total.seconds();
   if (!c.mesh.report.empty()) {
@@ -292,6 +300,7 @@ int render_lit_file(const Cli& c, const CameraSpec& cam) {
     ri.threads = c.common.threads;
     write_report(c.mesh.report, ri);
   }
+  outputs.commit();
   return 0;
 }
 
@@ -303,6 +312,7 @@ int cmd_render(Cli& c) {
   LitScene lit = run_mesh_stage(c.input, finish(c.mesh));
   if (c.mesh.stats) print_stats(lit);
   const Image img = render_lit_mesh(lit.mesh, cam, c.render.spp, &lit.timings.render);
+  OutputGroup outputs;
   write_images(c.output, c.render, img);
   if (!c.render.lit_out.empty()) {
     LitMeshOutput out = c.lit;
@@ -311,6 +321,7 @@ int cmd_render(Cli& c) {
   }
   lit.timings.total = total.seconds();
   if (!c.mesh.report.empty()) write_report(c.mesh.report, report_of(lit, "render", c.common.threads));
+  outputs.commit();
   return 0;
 }
 
@@ -434,6 +445,57 @@ int cmd_svg(Cli& c) {
   return 0;
 }
 
+/// " mesh" when the mesh command was chosen (or failed to parse); "" for the top level.
+std::string chosen_command(const CLI::App& app) {
+  for (const CLI::App* sub : app.get_subcommands()) return " " + sub->get_name();
+  return "";
+}
+
+/// Whether two paths name one file (the same inode, or the same path once
+/// resolved, for files that do not exist yet).
+bool same_file(const std::string& a, const std::string& b) {
+  std::error_code ec1, ec2;
+  if (std::filesystem::equivalent(a, b, ec1)) return true;
+  return std::filesystem::weakly_canonical(a, ec1) == std::filesystem::weakly_canonical(b, ec2) && !ec1 && !ec2;
+}
+
+/// Before any work: every input readable, every output writable, no output
+/// naming an input or another output. `outputs` pairs a flag with its path.
+void check_files(const std::vector<std::string>& inputs,
+                 const std::vector<std::pair<std::string, std::string>>& outputs) {
+  for (const std::string& in : inputs) require_readable(in);
+  for (std::size_t i = 0; i < outputs.size(); ++i) {
+    const auto& [flag, path] = outputs[i];
+    if (const std::string why = output_problem(path); !why.empty()) throw InputError(path, 0, flag + ": " + why);
+    for (const std::string& in : inputs)
+      if (same_file(path, in))
+        throw InputError(path, 0, flag + ": is also an input of this run (" + in + "), which it would replace");
+    for (std::size_t j = 0; j < i; ++j)
+      if (same_file(path, outputs[j].second))
+        throw InputError(path, 0, "named by both " + outputs[j].first + " and " + flag + "; give each output its own file");
+  }
+}
+
+/// The files the chosen command reads and writes, checked with check_files.
+void check_command_files(const CLI::App& app, const Cli& c) {
+  const std::string command = chosen_command(app);
+  std::vector<std::string> inputs = {c.input};
+  if (command == " compare" || command == " error") inputs.push_back(c.other);
+  if (!c.render.camera.empty()) inputs.push_back(c.render.camera);
+  else if (auto beside = camera_beside(c.input)) inputs.push_back(*beside);
+  std::vector<std::pair<std::string, std::string>> outputs;
+  const auto add = [&](const char* flag, const std::string& path) {
+    if (!path.empty()) outputs.emplace_back(flag, path);
+  };
+  if (command != " compare" && command != " error") add("-o", c.output);
+  if (command == " render" || command == " reference") add("--png", c.render.png);
+  if (command == " render") add("--lit-mesh", c.render.lit_out);
+  if (command == " mesh" || command == " render") add("--report", c.mesh.report);
+  if (command == " compare") add("--diff", c.compare.diff);
+  if (command == " error") add("--json", c.error.json);
+  check_files(inputs, outputs);
+}
+
 int run(int argc, char** argv) {
   CLI::App app{"Penumbra: discontinuity-meshing radiosity preprocessor"};
   app.set_version_flag("--version", std::string("penumbra ") + PENUMBRA_VERSION);
@@ -445,13 +507,27 @@ int run(int argc, char** argv) {
   auto* svg = add_svg_command(app, c);
   add_compare_command(app, c);
   auto* err = add_error_command(app, c);
+  std::string names;
+  bool known = false;
+  for (const CLI::App* sub : app.get_subcommands({})) {
+    names += (names.empty() ? "" : ", ") + sub->get_name();
+    known = known || (argc > 1 && sub->get_name() == argv[1]);
+  }
+  if (argc > 1 && argv[1][0] != '-' && !known) {
+    std::fprintf(stderr, "penumbra: '%s' is not a command; the commands are %s (penumbra --help)\n", argv[1],
+                 names.c_str());
+    return 2;
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    const int code = app.exit(e);
-    return code == 0 ? 0 : 2;
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help, --version
+    std::fprintf(stderr, "penumbra: %s\npenumbra: run 'penumbra%s --help' for the options\n", e.what(),
+                 chosen_command(app).c_str());
+    return 2;
   }
   apply_common(c.common);
+  check_command_files(app, c);
   std::unique_ptr<tbb::global_control> threads;
   if (c.common.threads > 0)
     threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,

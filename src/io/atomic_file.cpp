@@ -7,7 +7,9 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cerrno>
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -40,21 +42,79 @@ mode_t current_umask() {
   return 022;
 }
 
-/// Removes the temporary file when it goes out of scope, unless released.
+// Temporaries alive right now, for the SIGINT / SIGTERM handler: fixed slots
+// of plain characters, because a signal handler may call only
+// async-signal-safe functions (unlink, signal, raise) and must not allocate.
+constexpr int kTempSlots = 64;
+constexpr std::size_t kTempPathMax = 4096;
+char g_temp_paths[kTempSlots][kTempPathMax];
+std::atomic<bool> g_temp_used[kTempSlots];
+
+extern "C" void remove_temporaries_and_die(int sig) {
+  for (int i = 0; i < kTempSlots; ++i)
+    if (g_temp_used[i].load()) ::unlink(g_temp_paths[i]);
+  std::signal(sig, SIG_DFL);
+  std::raise(sig);
+}
+
+void install_signal_cleanup() {
+  static const bool installed = [] {
+    for (int sig : {SIGINT, SIGTERM, SIGHUP}) {
+      struct sigaction action {};
+      action.sa_handler = remove_temporaries_and_die;
+      sigemptyset(&action.sa_mask);
+      ::sigaction(sig, &action, nullptr);
+    }
+    return true;
+  }();
+  (void)installed;
+}
+
+/// A slot for `path` in the registry (-1 when all are taken or the path is
+/// too long: the file is then only removed by the destructor).
+int register_temp(const std::string& path) {
+  install_signal_cleanup();
+  if (path.size() >= kTempPathMax) return -1;
+  for (int i = 0; i < kTempSlots; ++i) {
+    bool expected = false;
+    if (!g_temp_used[i].load() && g_temp_used[i].compare_exchange_strong(expected, true)) {
+      g_temp_used[i].store(false);  // hidden from the handler while the path is copied
+      std::memcpy(g_temp_paths[i], path.c_str(), path.size() + 1);
+      g_temp_used[i].store(true);
+      return i;
+    }
+  }
+  return -1;
+}
+
+void unregister_temp(int slot) {
+  if (slot >= 0) g_temp_used[slot].store(false);
+}
+
+/// Removes the temporary file when it goes out of scope, unless released;
+/// a signal removes it too.
 class TempFile {
  public:
-  explicit TempFile(std::string path) : path_(std::move(path)) {}
+  explicit TempFile(std::string path) : path_(std::move(path)), slot_(register_temp(path_)) {}
   TempFile(const TempFile&) = delete;
   TempFile& operator=(const TempFile&) = delete;
   ~TempFile() {
     if (!path_.empty()) ::unlink(path_.c_str());
+    unregister_temp(slot_);
   }
   const std::string& path() const { return path_; }
-  void release() { path_.clear(); }
+  void release() {
+    path_.clear();
+    unregister_temp(slot_);
+    slot_ = -1;
+  }
 
  private:
   std::string path_;
+  int slot_;
 };
+
+OutputGroup* g_open_group = nullptr;
 
 std::filesystem::path folder_of(const std::filesystem::path& target) {
   const auto parent = target.parent_path();
@@ -131,12 +191,61 @@ void write_atomically(const std::string& path, const std::function<void(const st
     throw RunError(path + ": writing failed: unknown exception");
   }
   fsync_file(path, tmp.path());
+  if (g_open_group) {  // the group renames it at commit, or removes it
+    g_open_group->staged_.push_back({tmp.path(), path, register_temp(tmp.path())});
+    tmp.release();
+    return;
+  }
   if (::rename(tmp.path().c_str(), path.c_str()) != 0)
     fail(path, "rename from " + tmp.path() + " failed", errno);
   tmp.release();
   // From here on the new file is in place; a failure only means it may not
   // survive a power loss.
   fsync_folder(path);
+}
+
+OutputGroup::OutputGroup() {
+  if (g_open_group) throw RunError("internal: an output group is already open");
+  g_open_group = this;
+}
+
+OutputGroup::~OutputGroup() {
+  for (const Staged& s : staged_) {
+    ::unlink(s.temporary.c_str());
+    unregister_temp(s.signal_slot);
+  }
+  if (g_open_group == this) g_open_group = nullptr;
+}
+
+void OutputGroup::commit() {
+  g_open_group = nullptr;
+  std::size_t done = 0;
+  for (; done < staged_.size(); ++done) {
+    const Staged s = staged_[done];
+    if (::rename(s.temporary.c_str(), s.target.c_str()) != 0) {
+      const int err = errno;
+      staged_.erase(staged_.begin(), staged_.begin() + std::ptrdiff_t(done));  // the rest: removed by the destructor
+      fail(s.target, "rename from " + s.temporary + " failed", err);
+    }
+    unregister_temp(s.signal_slot);
+  }
+  for (const Staged& s : staged_) fsync_folder(s.target);
+  staged_.clear();
+}
+
+std::string output_problem(const std::string& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) == 0) {
+    if (S_ISDIR(st.st_mode)) return "is a folder";
+    if (!S_ISREG(st.st_mode))
+      return S_ISCHR(st.st_mode) || S_ISBLK(st.st_mode)
+                 ? "is a device, and Penumbra writes regular files only (it never replaces one)"
+                 : "is not a regular file, and Penumbra writes regular files only (it never replaces one)";
+  }
+  const std::string folder = folder_of(std::filesystem::path(path)).string();
+  if (::stat(folder.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) return "its folder " + folder + " does not exist";
+  if (::access(folder.c_str(), W_OK) != 0) return "its folder " + folder + " is not writable";
+  return {};
 }
 
 void write_file_atomically(const std::string& path, std::string_view bytes) {

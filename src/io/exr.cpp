@@ -15,6 +15,7 @@
 #include "io/atomic_file.h"
 #include "io/image.h"
 #include "util/error.h"
+#include "util/text_file.h"
 
 namespace penumbra {
 namespace {
@@ -70,6 +71,7 @@ void write_exr_file(const std::string& path, const std::string& tmp, const Image
 }
 
 Image read_exr_pixels(const std::string& path) {
+  if (const std::string why = input_problem(path); !why.empty()) throw InputError(path, 0, why);
   Imf::InputFile file(path.c_str());
   const Imath::Box2i window = file.header().dataWindow();
   const long long w = (long long)window.max.x - window.min.x + 1,

@@ -277,7 +277,8 @@ void load_buffer(Source& src) {
     src.bin = unbase64(src, std::string_view(uri).substr(comma + 8));
   } else if (!uri.empty()) {
     const std::string file = (std::filesystem::path(src.path).parent_path() / uri).string();
-    if (!read_text_file(file, &src.bin)) throw InputError(file, 0, std::strerror(errno));
+    std::string why;
+    if (!read_text_file(file, &src.bin, &why)) throw InputError(file, 0, why);
   }
   if (src.bin.size() < buffers[0].value("byteLength", std::size_t(0))) src.fail("buffer 0 is shorter than its byteLength");
 }
@@ -285,7 +286,8 @@ void load_buffer(Source& src) {
 Source parse(const std::string& path) {
   Source src{path, {}, {}};
   std::string bytes;
-  if (!read_text_file(path, &bytes)) src.fail(std::strerror(errno));
+  std::string why;
+  if (!read_text_file(path, &bytes, &why)) src.fail(why);
   try {
     if (bytes.size() >= 4 && get32(bytes, 0) == kMagic)
       split_glb(src, bytes);

@@ -40,6 +40,7 @@
 #include "io/atomic_file.h"
 #include "io/image.h"
 #include "util/error.h"
+#include "util/text_file.h"
 
 namespace penumbra {
 namespace {
@@ -552,16 +553,8 @@ void read_element(BodyReader& body, const Element& e, Reading& r) {
 }
 
 std::string read_whole_file(const std::string& path) {
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) throw InputError(path, 0, "is a folder, not a PLY file");
-  std::ifstream in(path, std::ios::binary | std::ios::ate);
-  if (!in) throw InputError(path, 0, std::string("cannot open: ") + std::strerror(errno));
-  const std::streamoff size = in.tellg();
-  if (size < 0) throw InputError(path, 0, "cannot determine the file size");
-  std::string data(std::size_t(size), '\0');
-  in.seekg(0);
-  if (!in.read(data.data(), size))
-    throw InputError(path, 0, std::string("read error: ") + std::strerror(errno));
+  std::string data, why;
+  if (!read_text_file(path, &data, &why)) throw InputError(path, 0, why);
   return data;
 }
 

@@ -12,6 +12,7 @@
 #include "io/image.h"
 #include "util/error.h"
 #include "util/path.h"
+#include "util/text_file.h"
 
 namespace penumbra {
 
@@ -109,6 +110,7 @@ void write_png(const std::string& path, const Image& image, double exposure) {
 }
 
 Image read_png(const std::string& path) {
+  if (const std::string why = input_problem(path); !why.empty()) throw InputError(path, 0, why);
   png_image png{};
   png.version = PNG_IMAGE_VERSION;
   if (!png_image_begin_read_from_file(&png, path.c_str()))

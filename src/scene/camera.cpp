@@ -180,9 +180,10 @@ CameraSpec parse_camera(const std::string& text, const std::string& path_for_err
 }
 
 CameraSpec load_camera(const std::string& path) {
-  std::string text;
-  if (!read_text_file(path, &text))
-    throw InputError(path, 0, fmt::format("cannot read camera file: {}", std::strerror(errno)));
+  std::string text, why;
+  // A camera is a few hundred bytes; 1 MB leaves room for any comment or whitespace.
+  if (!read_text_file(path, &text, &why, std::uint64_t(1) << 20))
+    throw InputError(path, 0, "cannot read camera file: " + why);
   return parse_camera(text, path);
 }
 

@@ -355,16 +355,19 @@ struct Libraries {
   std::vector<MtlEntry> entries;
 };
 
+/// An MTL file holds a few lines per material: 64 MB is a million of them.
+constexpr std::uint64_t kMaxMtlBytes = std::uint64_t(64) << 20;
+
 void scan_mtllib_line(const Directive& d, const std::string& obj_path, Libraries& libs,
                       std::vector<std::string>* warnings) {
   bool read_one = false;
   for (const std::string& name : d.args) {
     const std::string file = mtl_path(obj_path, name);
-    std::string text;
-    if (!read_text_file(file, &text))
+    std::string text, why;
+    if (!read_text_file(file, &text, &why, kMaxMtlBytes))
       throw InputError(obj_path, d.line,
                        fmt::format("material library '{}' {} ({}: {})", name,
-                                   errno == ENOENT ? "not found" : "cannot be read", file, std::strerror(errno)));
+                                   why == "no such file" ? "not found" : "cannot be read", file, why));
     if (libs.texts.count(name)) continue;
     if (read_one) {  // tinyobjloader reads only the first new library of a line
       warn(warnings, fmt::format("{}:{}: material library '{}' ignored: put each library on "
@@ -724,9 +727,8 @@ void add_faces(const ParsedObj& obj, const ObjScan& scan, FaceSink& sink) {
 }  // namespace
 
 Scene load_obj(const std::string& path, const LoadOptions& options, std::vector<std::string>* warnings) {
-  std::string text;
-  if (!read_text_file(path, &text))
-    throw InputError(path, 0, fmt::format("cannot read OBJ file: {}", std::strerror(errno)));
+  std::string text, why;
+  if (!read_text_file(path, &text, &why)) throw InputError(path, 0, "cannot read OBJ file: " + why);
   const ObjScan scan = scan_obj(text, path);
   const Libraries libs = scan_libraries(scan, path, warnings);
   const ParsedObj obj = parse_with_tinyobj(scan.text, libs, path);
