@@ -16,6 +16,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "io/image.h"
 #include "io/ply.h"
 #include "support/run.h"
@@ -74,6 +76,12 @@ std::vector<BadInput> bad_inputs() {
       {"negative_ke", obj, replace(kMtl, "Ke 5 5 5", "Ke 5 -1 5"), kCamera, "scene.mtl", 5, "Ke"},
       {"malformed_camera", obj, kMtl, "{\"eye\": [0, 0,\n  oops ]}", "scene.camera.json", 2, ""},
       {"camera_missing_key", obj, kMtl, R"({"eye":[0,0,1],"look_at":[0,0,0]})", "scene.camera.json", 0, "missing key"},
+      {"ke_word", obj, replace(kMtl, "Ke 5 5 5", "Ke abc 1 1"), kCamera, "scene.mtl", 5, "'abc' is not a number"},
+      {"ke_two_values", obj, replace(kMtl, "Ke 5 5 5", "Ke 5 5"), kCamera, "scene.mtl", 5, "has 2 values"},
+      {"kd_word", obj, replace(kMtl, "Kd 0.5 0.5 0.5", "Kd 0.5 x 0.5"), kCamera, "scene.mtl", 2, "'x' is not a number"},
+      {"bowtie_face", replace(obj, "f 1 4 3 2", "f 1 3 4 2"), kMtl, kCamera, "scene.obj", 11, "self-intersecting"},
+      {"camera_eye_far", obj, kMtl, R"({"eye":[1e20,0.5,-2],"look_at":[0.5,0.5,0.5],"up":[0,1,0],"fov_y_deg":40})",
+       "scene.camera.json", 1, "beyond the 1e+12"},
   };
 }
 
@@ -198,6 +206,56 @@ TEST_P(CliBadFiles, RefusedAtOnceAndNothingChanges) {
 
 INSTANTIATE_TEST_SUITE_P(All, CliBadFiles, ::testing::ValuesIn(bad_files()),
                          [](const auto& info) { return std::string(info.param.name); });
+
+// What a scene exported from a DCC tool brings and Penumbra ignores or
+// mishandles is said once per kind, and the run goes on.
+TEST(Cli, WhatAnExportBringsIsWarnedOncePerKind) {
+  TempDir dir;
+  const std::string obj = "vn 0 1 0\nvn 0 -1 0\nvt 0 0\nvt 1 1\n" + small_obj();
+  dir.write("scene.obj", obj);
+  dir.write("scene.mtl", std::string(kMtl) + "Ks 0.5 0.5 0.5\nNs 20\nmap_Kd wood.png\nmap_Kd oak.png\n");
+  const RunResult r = test::run_penumbra("mesh '" + dir.file("scene.obj") + "' -o '" + dir.file("o.ply") + "'", dir);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  for (const char* kind : {"vertex normals (vn) are ignored", "texture coordinates (vt) are ignored",
+                           "specular terms (Ks, Ns, illum) are ignored", "texture maps (map_...) are ignored"}) {
+    std::size_t count = 0;
+    for (std::size_t at = r.err.find(kind); at != std::string::npos; at = r.err.find(kind, at + 1)) ++count;
+    EXPECT_EQ(count, 1u) << kind << " in:\n" << r.err;
+  }
+  EXPECT_NE(r.err.find(dir.file("scene.obj") + ":1: vertex normals"), std::string::npos) << r.err;
+}
+
+TEST(Cli, ALightFacingAwayIsNamedWithTheFix) {
+  TempDir dir;
+  std::string obj = small_obj();
+  obj.replace(obj.find("f 5 6 7 8"), 9, "f 5 8 7 6");  // the light now faces up, away from the floor
+  dir.write("scene.obj", obj);
+  dir.write("scene.mtl", kMtl);
+  const RunResult r = test::run_penumbra("mesh '" + dir.file("scene.obj") + "' -o '" + dir.file("o.ply") + "'", dir);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find(dir.file("scene.obj") + ":13: this light faces away from every surface"), std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find("flip its normal"), std::string::npos) << r.err;
+}
+
+// MTL's one-value colours are grey (g = b = r), and a byte-order mark or an
+// unused far vertex changes nothing.
+TEST(Cli, GreyColoursByteOrderMarksAndUnusedVerticesReadAsMeant) {
+  TempDir dir;
+  const auto emitted = [&](const std::string& obj, const std::string& mtl) {
+    dir.write("scene.obj", obj);
+    dir.write("scene.mtl", mtl);
+    const RunResult r = test::run_penumbra("mesh '" + dir.file("scene.obj") + "' -o '" + dir.file("o.ply") +
+                                               "' --quiet --report '" + dir.file("r.json") + "'",
+                                           dir);
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return nlohmann::json::parse(test::slurp(dir.file("r.json")))["solver"]["emitted_rgb"];
+  };
+  const auto base = emitted(small_obj(), kMtl);
+  EXPECT_EQ(emitted(small_obj(), "newmtl white\nKd 0.5\nnewmtl light\nKd 0\nKe 5\n"), base);
+  EXPECT_EQ(emitted("\xEF\xBB\xBF" + small_obj(), "\xEF\xBB\xBF" + std::string(kMtl)), base);
+  EXPECT_EQ(emitted(small_obj() + "v 1e12 0 0\n", kMtl), base);
+}
 
 TEST(Cli, MissingSceneNamesTheFile) {
   TempDir dir;

@@ -219,7 +219,7 @@ TEST(FuzzRegression, FaceWithMoreThan255Vertices) {
 // but the material keeps Ke in float, so the light's emission became Inf.
 TEST(FuzzRegression, EmissionBeyondFloat) {
   TempDir d;
-  const std::string mtl = d.write("scene.mtl", "newmtl white\nKd 0.5 0.5 0.5\nnewmtl light\nKd 0.5\nKe 1e39 1\n");
+  const std::string mtl = d.write("scene.mtl", "newmtl white\nKd 0.5 0.5 0.5\nnewmtl light\nKd 0.5\nKe 1e39 1 1\n");
   const std::string obj = d.write("scene.obj", obj_with("usemtl light\nf 1 4 3 2\n"));
   expect_input_error([&] { load_obj(obj); }, mtl, 5,
                      "Ke of material 'light' is 1e+39 in the red channel: emitted radiance must be at most 3.40282e+38");
@@ -248,7 +248,8 @@ TEST(FuzzRegression, VerticalTabIsNoSeparator) {
 // ---- camera -----------------------------------------------------------------------
 
 // Found by fuzz_camera (on a seed of the corpus): look_at - eye overflowed
-// to Inf, and every ray's direction was NaN.
+// to Inf, and every ray's direction was NaN. Since coordinates are capped at
+// 1e12 (as OBJ vertices are) the camera is refused before the difference.
 TEST(FuzzRegression, CameraWhoseViewDirectionOverflows) {
   expect_input_error(
       [] {
@@ -256,16 +257,17 @@ TEST(FuzzRegression, CameraWhoseViewDirectionOverflows) {
                          "look_at":[-1e308,0,0],"up":[0,1,0],"fov_y_deg":1e-300,"width":16384,"height":1})",
                      "cam.json");
       },
-      "cam.json", 2, "\"look_at\" and \"eye\" are too far apart");
+      "cam.json", 1, "\"eye\" has a coordinate of 1e+308, beyond the 1e+12");
 }
 
-// The same overflow one step later: a finite look_at - eye of 2e200 has a
+// The same overflow one step later: a finite look_at - eye of 2e200 had a
 // length squared of Inf, and the camera was refused for a wrong reason ("up"
 // parallel to the view direction); an up of 1e-300 as "the zero vector".
-// Directions are now computed on rescaled vectors (exactly, by powers of two).
+// Directions are now computed on rescaled vectors (exactly, by powers of two);
+// the eye is now at the 1e12 cap, the up still tiny.
 TEST(FuzzRegression, CameraWithHugeOrTinyVectorsGivesUnitRays) {
   const CameraSpec c = parse_camera(
-      R"({"eye":[1e200,0,0],"look_at":[-1e200,0,0],"up":[0,1e-300,1e-310],"fov_y_deg":40,"width":8,"height":8})",
+      R"({"eye":[1e12,0,0],"look_at":[-1e12,0,0],"up":[0,1e-300,1e-310],"fov_y_deg":40,"width":8,"height":8})",
       "cam.json");
   const PinholeCamera cam(c, c.width, c.height);
   for (double x : {0.0, 4.0, 8.0})

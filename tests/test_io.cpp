@@ -95,6 +95,28 @@ TEST_F(IoTest, PlyWritesObjFaceIndices) {
   EXPECT_FALSE(fs::exists(file("bad.ply")));
 }
 
+// What a PLY may not carry into a render: no light at all, light below 0, a
+// coordinate single-precision ray tracing cannot place.
+TEST_F(IoTest, PlyWithoutUsableLightOrPlaceIsRefused) {
+  const std::string head = "ply\nformat ascii 1.0\nelement vertex 3\nproperty double x\nproperty double y\n"
+                           "property double z\n";
+  const std::string faces = "element face 1\nproperty list uchar int vertex_indices\nend_header\n";
+  const std::string rad = "property float radiosity_r\nproperty float radiosity_g\nproperty float radiosity_b\n";
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {head + faces + "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n", "neither radiosity_r/g/b nor red/green/blue"},
+      {head + rad + faces + "0 0 0 1 1 1\n1 0 0 1 -0.5 1\n0 1 0 1 1 1\n3 0 1 2\n", "radiosity is negative"},
+      {head + rad + faces + "1e300 0 0 1 1 1\n1 0 0 1 1 1\n0 1 0 1 1 1\n3 0 1 2\n", "beyond the 1e12"}};
+  for (const auto& [text, fragment] : cases) {
+    std::ofstream(file("bad.ply")) << text;
+    try {
+      read_ply(file("bad.ply"));
+      ADD_FAILURE() << "accepted: " << fragment;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
+    }
+  }
+}
+
 TEST_F(IoTest, PlyHeaderIsTheDesignSchema) {
   write_ply(file("lit.ply"), small_mesh());
   const std::string bytes = slurp(file("lit.ply"));

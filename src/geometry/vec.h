@@ -8,6 +8,13 @@
 
 namespace penumbra {
 
+/// The largest coordinate magnitude any input (OBJ vertex, PLY vertex,
+/// camera) may have. Embree intersects in single precision, forming products
+/// of up to three coordinate differences: (2e12)^3 = 8e36 stays below
+/// FLT_MAX (3.4e38), and the scene's size and areas stay far from overflow
+/// in double.
+constexpr double kMaxCoordinate = 1e12;
+
 struct Vec3 {
   double x = 0, y = 0, z = 0;
 

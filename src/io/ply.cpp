@@ -151,6 +151,12 @@ std::string ply_bytes(const Mesh& mesh, std::span<const int> obj_face, double ex
 
 // ---------------------------------------------------------------- reading
 
+std::string fmt_coordinate_limit(double v) {
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "a coordinate of %.3g is beyond the 1e12 that single-precision ray tracing can take", v);
+  return buf;
+}
+
 enum class Type { int8, uint8, int16, uint16, int32, uint32, float32, float64 };
 enum class Format { ascii, binary_le, binary_be };
 enum Role {
@@ -499,6 +505,8 @@ void add_vertex(BodyReader& body, const Item& item, Reading& r) {
   const auto& val = item.value;
   r.mesh.positions.push_back({val[kX], val[kY], val[kZ]});
   if (!is_finite(r.mesh.positions.back())) body.error("position is not finite");
+  if (max_abs_component(r.mesh.positions.back()) > kMaxCoordinate)
+    body.error(fmt_coordinate_limit(max_abs_component(r.mesh.positions.back())));
   if (r.radiosity) {
     r.mesh.radiosity.push_back(Rgb(float(val[kRadR]), float(val[kRadG]), float(val[kRadB])));
   } else if (r.colour) {  // the colour is sRGB radiance; radiosity = pi * radiance
@@ -508,6 +516,9 @@ void add_vertex(BodyReader& body, const Item& item, Reading& r) {
     r.mesh.radiosity.push_back(Rgb(b(kRed), b(kGreen), b(kBlue)));
   }
   if (!r.mesh.radiosity.empty() && !r.mesh.radiosity.back().finite()) body.error("radiosity is not finite");
+  if (!r.mesh.radiosity.empty() &&
+      std::min({r.mesh.radiosity.back().r, r.mesh.radiosity.back().g, r.mesh.radiosity.back().b}) < 0)
+    body.error("radiosity is negative; light is never below 0");
 }
 
 void start_faces(BodyReader& body, const Element& e, const std::vector<Role>& roles, Reading& r) {
@@ -600,6 +611,8 @@ Mesh read_ply(const std::string& path) {
   for (const Element& e : header.elements) read_element(body, e, r);
   body.expect_end();
   check_indices(path, r.mesh);
+  if (r.mesh.radiosity.empty() && !r.mesh.positions.empty())
+    throw InputError(path, 0, "vertices carry neither radiosity_r/g/b nor red/green/blue: there is no light to show");
   derive_vertex_polygons(r.mesh);
   return std::move(r.mesh);
 }

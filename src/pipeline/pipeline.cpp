@@ -40,6 +40,25 @@ LitScene run_mesh_stage(const std::string& scene_path, const MeshCommandOptions&
 
 namespace {
 
+/// A light that no surface can receive (every pair with it culled) is a
+/// one-sided emitter facing away, as a DCC tool's default lamp often is:
+/// one warning names the first such light and how many there are.
+void warn_lights_facing_away(const Scene& s, const PairTable& pairs) {
+  std::vector<int> away;
+  for (int l : s.lights) {
+    bool seen = false;
+    for (std::size_t r = 0; r < s.polygons.size() && !seen; ++r)
+      seen = int(r) != l && pairs(l, int(r)) != PairClass::culled;
+    if (!seen) away.push_back(l);
+  }
+  if (away.empty()) return;
+  const ScenePolygon& first = s.polygons[std::size_t(away[0])];
+  log_warning("{}:{}: this light{} faces away from every surface, so nothing receives its light (lights emit "
+              "from their front only); flip its normal (reverse the face's vertex order)",
+              s.path, first.line,
+              away.size() > 1 ? fmt::format(" and {} more of the {} lights", away.size() - 1, s.lights.size()) : "");
+}
+
 /// A partial (light, receiver) pair whose every mesh vertex sees none of the
 /// light is reported as umbra: the receiver is wholly in its shadow.
 void count_umbra_pairs(const Scene& s, const Mesh& mesh, const PairTable& pairs, PairTable::Counts& counts) {
@@ -79,6 +98,7 @@ LitScene run_mesh_stage(Scene scene, const MeshCommandOptions& options) {
   const auto bvh = build_scene_visibility(s);
   const PairTable pairs(s);
   lit.pairs = pairs.light_pair_counts();
+  warn_lights_facing_away(s, pairs);
 
   const DirectOptions dopt = direct_options(options, s, pairs);
   lit.direct_method = options.direct_method == DirectMethod::exact ? "exact" : "sampled";

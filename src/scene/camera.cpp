@@ -145,6 +145,11 @@ double magnitude(const Vec3& a) {
 }
 
 void check_view(const CameraSpec& c, const Doc& doc) {
+  for (const auto& [key, p] : {std::pair{"eye", c.eye}, std::pair{"look_at", c.look_at}})
+    if (max_abs_component(p) > kMaxCoordinate)
+      doc.fail(key, fmt::format("\"{}\" has a coordinate of {:.3g}, beyond the {:.0e} that single-precision ray "
+                                "tracing can take",
+                                key, max_abs_component(p), kMaxCoordinate));
   const Vec3 dir = c.look_at - c.eye;
   if (!is_finite(dir))
     doc.fail("look_at", "\"look_at\" and \"eye\" are too far apart: their difference overflows");

@@ -38,6 +38,12 @@ constexpr const char* kChannel[3] = {"red", "green", "blue"};
 // ---- text helpers -------------------------------------------------------------
 
 /// Lines as tinyobjloader counts them: "\n", "\r\n" and a lone "\r" each end one.
+/// A UTF-8 byte-order mark before the first line (some Windows editors write
+/// one) is no part of it: left in, it would hide the first directive.
+void strip_byte_order_mark(std::string& text) {
+  if (text.starts_with("\xEF\xBB\xBF")) text.erase(0, 3);
+}
+
 std::vector<std::string> split_lines(const std::string& text) {
   std::vector<std::string> lines;
   std::string cur;
@@ -208,12 +214,31 @@ struct Directive {
   std::vector<std::string> args;
 };
 
+/// What a scene exported from a DCC tool brings that Penumbra ignores: the
+/// first line of each kind, so that each is warned about once.
+struct Ignored {
+  std::map<std::string, std::pair<std::string, int>> first;  // kind -> (file, line)
+  void note(const std::string& kind, const std::string& file, int line) { first.try_emplace(kind, file, line); }
+};
+
 struct ObjScan {
   std::vector<int> vertex_lines;  // vertex index -> line
   std::vector<int> face_lines;    // face index -> line
   std::vector<Directive> mtllibs, usemtls;
   std::string text;  // what tinyobjloader parses: the lines, some blanked
+  Ignored ignored;
 };
+
+/// The warning for each kind of ignored input, with what to do about it.
+std::string ignored_warning(const std::string& kind) {
+  if (kind == "vn") return "vertex normals (vn) are ignored: faces are flat, and the light is what is interpolated";
+  if (kind == "vt") return "texture coordinates (vt) are ignored: a material is one Kd colour";
+  if (kind == "specular") return "specular terms (Ks, Ns, illum) are ignored: every surface is diffuse (Kd)";
+  if (kind == "texture") return "texture maps (map_...) are ignored: a material is one Kd colour";
+  return kind + " is ignored";
+}
+
+void warn_ignored(const Ignored& ignored, std::vector<std::string>* warnings);
 
 /// tinyobjloader extensions Penumbra has no use for and that it mishandles:
 /// `vw` (skin weights) converts a joint index beyond int to int (undefined
@@ -290,6 +315,7 @@ ObjScan scan_obj(const std::string& text, const std::string& path) {
     const std::string& key = tok[0];
     // A bare "v" or "f" (no blank after it) is no directive to tinyobjloader,
     // but it is refused here all the same (no coordinates, no vertices).
+    if (key == "vn" || key == "vt") scan.ignored.note(key, path, line);
     if (key == "v") {
       check_vertex_line(tok, path, line, scan.vertex_lines.size());
       scan.vertex_lines.push_back(line);
@@ -319,7 +345,7 @@ struct MtlEntry {
 /// Materials of one MTL file in the order tinyobjloader stores them: a
 /// material is kept when the next `newmtl` starts and it has a name, and the
 /// last one is always kept.
-std::vector<MtlEntry> scan_mtl(const std::string& text, const std::string& file) {
+std::vector<MtlEntry> scan_mtl(const std::string& text, const std::string& file, Ignored& ignored) {
   std::vector<MtlEntry> out;
   MtlEntry cur{"", file, 0, {}, {}};
   const std::vector<std::string> lines = split_lines(text);
@@ -335,6 +361,10 @@ std::vector<MtlEntry> scan_mtl(const std::string& text, const std::string& file)
       cur.kd = {line, {tok.begin() + 1, tok.end()}};
     } else if (tok[0] == "Ke") {
       cur.ke = {line, {tok.begin() + 1, tok.end()}};
+    } else if (tok[0] == "Ks" || tok[0] == "Ns" || (tok[0] == "illum" && tok.size() > 1 && tok[1] != "0" && tok[1] != "1")) {
+      ignored.note("specular", file, line);
+    } else if (tok[0].starts_with("map_") || tok[0] == "bump" || tok[0] == "disp" || tok[0] == "decal") {
+      ignored.note("texture", file, line);
     }
   }
   out.push_back(cur);
@@ -353,6 +383,7 @@ std::string mtl_path(const std::string& obj_path, const std::string& name) {
 struct Libraries {
   std::map<std::string, std::string> texts;
   std::vector<MtlEntry> entries;
+  Ignored ignored;
 };
 
 /// An MTL file holds a few lines per material: 64 MB is a million of them.
@@ -368,6 +399,7 @@ void scan_mtllib_line(const Directive& d, const std::string& obj_path, Libraries
       throw InputError(obj_path, d.line,
                        fmt::format("material library '{}' {} ({}: {})", name,
                                    why == "no such file" ? "not found" : "cannot be read", file, why));
+    strip_byte_order_mark(text);
     if (libs.texts.count(name)) continue;
     if (read_one) {  // tinyobjloader reads only the first new library of a line
       warn(warnings, fmt::format("{}:{}: material library '{}' ignored: put each library on "
@@ -376,7 +408,7 @@ void scan_mtllib_line(const Directive& d, const std::string& obj_path, Libraries
       continue;
     }
     read_one = true;
-    for (MtlEntry& e : scan_mtl(text, file)) libs.entries.push_back(std::move(e));
+    for (MtlEntry& e : scan_mtl(text, file, libs.ignored)) libs.entries.push_back(std::move(e));
     libs.texts.emplace(name, std::move(text));
   }
 }
@@ -442,12 +474,33 @@ void check_colour(const MtlEntry& e, const Directive& d, const tinyobj::real_t* 
                                join, problem(v)));
 }
 
+/// A colour line holds one number (grey: g = b = r, as MTL defines it) or
+/// three; a word where a number belongs is refused (tinyobjloader reads it as 0).
+void check_colour_syntax(const MtlEntry& e, const Directive& d, const char* key) {
+  if (d.line == 0) return;
+  if (d.args.size() != 1 && d.args.size() != 3)
+    throw InputError(e.file, d.line, fmt::format("{} of material '{}' has {} values; give one (grey) or three (r g b)",
+                                                 key, e.name, d.args.size()));
+  double v = 0;
+  for (std::size_t c = 0; c < d.args.size(); ++c)
+    if (!parse_number(d.args[c], &v))
+      throw InputError(e.file, d.line, fmt::format("{} of material '{}': '{}' is not a number", key, e.name, d.args[c]));
+}
+
 void check_reflectance(const MtlEntry& e, const tinyobj::real_t* kd) {
+  check_colour_syntax(e, e.kd, "Kd");
   check_colour(e, e.kd, kd, "Kd", valid_reflectance, ", ", reflectance_problem);
 }
 
 void check_emission(const MtlEntry& e, const tinyobj::real_t* ke) {
+  check_colour_syntax(e, e.ke, "Ke");
   check_colour(e, e.ke, ke, "Ke", valid_emission, ": emitted radiance ", emission_problem);
+}
+
+/// `Kd 0.5` and `Ke 5` are grey: tinyobjloader leaves green and blue at 0.
+void spread_grey(const MtlEntry& e, tinyobj::material_t& m) {
+  if (e.kd.args.size() == 1) m.diffuse[1] = m.diffuse[2] = m.diffuse[0];
+  if (e.ke.args.size() == 1) m.emission[1] = m.emission[2] = m.emission[0];
 }
 
 /// The k-th pre-scanned entry of that name, where k counts the earlier
@@ -478,9 +531,11 @@ std::vector<Material> convert_materials(const std::vector<tinyobj::material_t>& 
   for (std::size_t i = 0; i < mats.size(); ++i) {
     const MtlEntry* found = entry_for(mats, i, entries);
     const MtlEntry e = found ? *found : MtlEntry{mats[i].name, obj_path, 0, {}, {}};
-    check_reflectance(e, mats[i].diffuse);
-    check_emission(e, mats[i].emission);
-    out.push_back(to_material(mats[i]));
+    tinyobj::material_t m = mats[i];
+    check_reflectance(e, m.diffuse);
+    check_emission(e, m.emission);
+    spread_grey(e, m);
+    out.push_back(to_material(m));
   }
   return out;
 }
@@ -556,11 +611,6 @@ ParsedObj parse_with_tinyobj(const std::string& text, const Libraries& libs, con
   return obj;
 }
 
-// Embree intersects in single precision, forming products of up to three
-// coordinate differences: (2e12)^3 = 8e36 stays below FLT_MAX (3.4e38), and
-// the scene's size and areas stay far from overflow in double.
-constexpr double kMaxCoordinate = 1e12;
-
 void check_vertices(const tinyobj::attrib_t& attrib, const ObjScan& scan, const std::string& path) {
   for (std::size_t i = 0; i < attrib.vertices.size(); ++i) {
     const double c = double(attrib.vertices[i]);
@@ -605,6 +655,40 @@ int distinct_count(const std::vector<Vec3>& pts, double tol) {
     n += !seen;
   }
   return n;
+}
+
+/// Twice the signed area of (a, b, c) in the plane that drops `axis`.
+double orient(const Vec3& a, const Vec3& b, const Vec3& c, int axis) {
+  const int u = (axis + 1) % 3, v = (axis + 2) % 3;
+  return (b[u] - a[u]) * (c[v] - a[v]) - (b[v] - a[v]) * (c[u] - a[u]);
+}
+
+/// Two edges of the face (0-based, edge k from vertex k to k + 1) that cross
+/// properly, each one's ends strictly on either side of the other by more
+/// than `tol` (a length) times the face's size; none for a simple polygon.
+/// The plane is that of the face's largest fan triangle, which a bowtie, with
+/// no area, still has. O(n^2) over at most 255 vertices.
+std::optional<std::pair<std::size_t, std::size_t>> crossing_edges(const std::vector<Vec3>& pts, double size,
+                                                                  double tol) {
+  const std::size_t n = pts.size();
+  Vec3 normal;
+  for (std::size_t i = 1; i + 1 < n; ++i) {
+    const Vec3 c = cross(pts[i] - pts[0], pts[i + 1] - pts[0]);
+    if (length(c) > length(normal)) normal = c;
+  }
+  const int axis = std::abs(normal.x) >= std::max(std::abs(normal.y), std::abs(normal.z)) ? 0
+                   : std::abs(normal.y) >= std::abs(normal.z)                           ? 1
+                                                                                        : 2;
+  const double eps = tol * size;
+  const auto sides = [&](double a, double b) { return (a > eps && b < -eps) || (a < -eps && b > eps); };
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t j = i + 2; j < n; ++j) {
+      if (i == 0 && j == n - 1) continue;  // adjacent through the closing edge
+      const Vec3 &a = pts[i], &b = pts[(i + 1) % n], &c = pts[j], &d = pts[(j + 1) % n];
+      if (sides(orient(a, b, c, axis), orient(a, b, d, axis)) && sides(orient(c, d, a, axis), orient(c, d, b, axis)))
+        return std::pair{i, j};
+    }
+  return std::nullopt;
 }
 
 struct FaceSink {
@@ -655,6 +739,12 @@ void FaceSink::add(const std::vector<Vec3>& raw, int material, int face, int lin
                                  "than {:.3g} count as one), needs 3",
                                  distinct, raw.size(), tol.length));
   const double size = face_size(pts);
+  if (const auto crossing = crossing_edges(pts, size, tol.length))
+    throw InputError(path, line,
+                     fmt::format("face is self-intersecting: its edges {}-{} and {}-{} cross; a face must be a "
+                                 "simple polygon (split it, or export the scene triangulated)",
+                                 crossing->first + 1, (crossing->first + 1) % pts.size() + 1, crossing->second + 1,
+                                 (crossing->second + 1) % pts.size() + 1));
   // Zero area: no wider than "the same point" anywhere along its size.
   const double area = polygon_area(pts), min_area = tol.length * size;
   if (area < min_area) {
@@ -668,7 +758,7 @@ void FaceSink::add(const std::vector<Vec3>& raw, int material, int face, int lin
     return split(pts, size, deviation, material, face, line);
   throw InputError(path, line,
                    fmt::format("face is non-planar by {:.4g} ({:.3g}% of its size; at "
-                               "most {:.3g}% can be split into triangles)",
+                               "most {:.3g}% can be split into triangles): export the scene triangulated",
                                deviation, 100 * deviation / size, 100 * options.max_nonplanar_fraction));
 }
 
@@ -724,14 +814,22 @@ void add_faces(const ParsedObj& obj, const ObjScan& scan, FaceSink& sink) {
   }
 }
 
+void warn_ignored(const Ignored& ignored, std::vector<std::string>* warnings) {
+  for (const auto& [kind, where] : ignored.first)
+    warn(warnings, fmt::format("{}:{}: {}", where.first, where.second, ignored_warning(kind)));
+}
+
 }  // namespace
 
 Scene load_obj(const std::string& path, const LoadOptions& options, std::vector<std::string>* warnings) {
   std::string text, why;
   if (!read_text_file(path, &text, &why)) throw InputError(path, 0, "cannot read OBJ file: " + why);
+  strip_byte_order_mark(text);
   const ObjScan scan = scan_obj(text, path);
   const Libraries libs = scan_libraries(scan, path, warnings);
   const ParsedObj obj = parse_with_tinyobj(scan.text, libs, path);
+  warn_ignored(scan.ignored, warnings);
+  warn_ignored(libs.ignored, warnings);
   check_vertices(obj.attrib, scan, path);
   check_usemtl(scan, obj.materials, path);
 
@@ -746,10 +844,15 @@ Scene load_obj(const std::string& path, const LoadOptions& options, std::vector<
                                  "lines",
                                  faces, scan.face_lines.size()));
   scene.obj_face_count = int(faces);
-  // Tolerances scale with the scene, so the bounds come first: all vertices.
+  // Tolerances scale with the scene, so the bounds come first: over the
+  // vertices that faces use (an unused `v` far away must not coarsen them).
   const auto& v = obj.attrib.vertices;
-  for (std::size_t i = 0; i + 2 < v.size(); i += 3)
-    scene.bounds.extend(Vec3(double(v[i]), double(v[i + 1]), double(v[i + 2])));
+  for (const auto& shape : obj.shapes)
+    for (const auto& idx : shape.mesh.indices)
+      if (idx.vertex_index >= 0 && std::size_t(3 * idx.vertex_index + 2) < v.size()) {
+        const double* c = &v[std::size_t(3 * idx.vertex_index)];
+        scene.bounds.extend(Vec3(c[0], c[1], c[2]));
+      }
   FaceSink sink{scene, path, SceneTolerances::of(scene), options, warnings};
   add_faces(obj, scan, sink);
   if (scene.polygons.empty())

@@ -8,6 +8,9 @@ namespace {
 std::atomic<int> g_level{int(LogLevel::info)};
 std::atomic<bool> g_quiet{false};
 std::mutex g_stderr_mutex;
+
+/// Progress is information: --quiet and a --log-level below info hide it.
+bool show_progress() { return !g_quiet.load() && g_level.load() >= int(LogLevel::info); }
 }  // namespace
 
 void set_log_level(LogLevel level) { g_level = int(level); }
@@ -32,7 +35,7 @@ Progress::~Progress() { done(); }
 
 void Progress::advance(std::uint64_t n) {
   count_ += n;
-  if (g_quiet) return;
+  if (!show_progress()) return;
   const auto now = std::chrono::duration_cast<std::chrono::milliseconds>(
                        std::chrono::steady_clock::now() - start_).count();
   auto last = last_draw_ms_.load();
@@ -43,7 +46,7 @@ void Progress::done() {
   std::lock_guard lock(mutex_);
   if (finished_) return;
   finished_ = true;
-  if (!g_quiet) {
+  if (show_progress()) {
     count_ = total_;
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
     std::lock_guard out(g_stderr_mutex);
@@ -54,10 +57,9 @@ void Progress::done() {
 void Progress::draw(bool) {
   double pct = total_ ? 100.0 * double(count_.load()) / double(total_) : 100.0;
   if (pct > 100) pct = 100;
-  const bool tty = isatty(STDERR_FILENO);
-  // A terminal gets the percentage redrawn in place; a log file one line per 25 %.
-  const int quarter = int(pct / 25);
-  if (!tty && quarter <= last_quarter_.exchange(quarter)) return;
+  // A terminal gets the percentage redrawn in place, with the time left; a
+  // log file only the line done() writes, one per stage.
+  if (!isatty(STDERR_FILENO)) return;
   // The time left at the rate so far, once there is a rate to go by.
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   const std::uint64_t n = count_.load();
@@ -65,7 +67,7 @@ void Progress::draw(bool) {
   if (n > 0 && n < total_ && elapsed >= 1.0)
     std::snprintf(eta, sizeof eta, "  %.0f s left", elapsed * double(total_ - n) / double(n));
   std::lock_guard out(g_stderr_mutex);
-  std::fprintf(stderr, tty ? "\r%-18s %5.1f%%%s   " : "%-18s %5.1f%%%s\n", stage_.c_str(), pct, eta);
+  std::fprintf(stderr, "\r%-18s %5.1f%%%s   ", stage_.c_str(), pct, eta);
   std::fflush(stderr);
 }
 

@@ -34,8 +34,10 @@ void log_debug(fmt::format_string<Args...> f, Args&&... args) {
   log_message(LogLevel::debug, fmt::format(f, std::forward<Args>(args)...));
 }
 
-/// A percentage for one named stage on stderr, redrawn at most every 100 ms.
-/// Thread safe: workers call advance() from anywhere.
+/// A percentage for one named stage on stderr: on a terminal redrawn at most
+/// every 100 ms with the time left; in a log one line when it is done. Shown
+/// at --log-level info and above, never with --quiet. Thread safe: workers
+/// call advance() from anywhere.
 class Progress {
  public:
   Progress(std::string stage, std::uint64_t total);
@@ -51,7 +53,6 @@ class Progress {
   std::uint64_t total_;
   std::atomic<std::uint64_t> count_{0};
   std::atomic<std::int64_t> last_draw_ms_{-1000};
-  std::atomic<int> last_quarter_{0};
   std::chrono::steady_clock::time_point start_;
   std::mutex mutex_;
   bool finished_ = false;

@@ -60,12 +60,16 @@ Visibility::Visibility(std::span<const Vec3> positions, std::span<const std::arr
 
   Bounds3 box;
   for (const Vec3& p : positions) box.extend(p);
+  // Embree gets the geometry rebased on the centre of its bounds (the
+  // offset stays in double here), so float holds it to 2^-24 of the scene's
+  // own size wherever the scene lies: a room translated by 1e7 keeps its
+  // millimetres.
+  origin_ = box.empty() ? Vec3{} : (box.lo + box.hi) * 0.5;
   // Error bound of a query end: each float coordinate is off by up to half an
-  // ulp of the largest coordinate (2^-24 relative), and Embree's watertight
-  // test adds a few ulps of its own. 2^-17 of the largest magnitude (128
-  // float ulps) covers both with margin, yet stays below 1e-5 of any scene
-  // that is not mostly empty space around a distant origin.
-  epsilon_ = std::max(box.max_abs(), length(box.diagonal())) * 0x1p-17;
+  // ulp of the largest rebased coordinate (2^-24 of half the diagonal), and
+  // Embree's watertight test adds a few ulps of its own. 2^-17 of the
+  // diagonal (128 float ulps) covers both with margin, below 1e-5 of the scene.
+  epsilon_ = length(box.diagonal()) * 0x1p-17;
   if (!(epsilon_ > 0)) epsilon_ = DBL_MIN;
 
   if (!triangles.empty()) {
@@ -73,9 +77,10 @@ Visibility::Visibility(std::span<const Vec3> positions, std::span<const std::arr
     auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(
         geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), positions.size()));
     for (std::size_t i = 0; i < positions.size(); ++i) {
-      v[3 * i + 0] = float(positions[i].x);
-      v[3 * i + 1] = float(positions[i].y);
-      v[3 * i + 2] = float(positions[i].z);
+      const Vec3 p = positions[i] - origin_;
+      v[3 * i + 0] = float(p.x);
+      v[3 * i + 1] = float(p.y);
+      v[3 * i + 2] = float(p.z);
     }
     auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
         geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), triangles.size()));
@@ -114,9 +119,10 @@ bool Visibility::occluded(const Vec3& a, const Vec3& b) const {
   RTCIntersectContext context;
   rtcInitIntersectContext(&context);
   RTCRay ray{};
-  ray.org_x = float(a.x);
-  ray.org_y = float(a.y);
-  ray.org_z = float(a.z);
+  const Vec3 o = a - origin_;
+  ray.org_x = float(o.x);
+  ray.org_y = float(o.y);
+  ray.org_z = float(o.z);
   // Unnormalised direction: t runs from 0 at a to 1 at b; both ends move in
   // by epsilon so the surfaces a and b lie on never count as blockers.
   ray.dir_x = float(d.x);
@@ -145,9 +151,10 @@ Hit Visibility::intersect(const Ray& r) const {
   RTCIntersectContext context;
   rtcInitIntersectContext(&context);
   RTCRayHit rh{};
-  rh.ray.org_x = float(r.origin.x);
-  rh.ray.org_y = float(r.origin.y);
-  rh.ray.org_z = float(r.origin.z);
+  const Vec3 o = r.origin - origin_;
+  rh.ray.org_x = float(o.x);
+  rh.ray.org_y = float(o.y);
+  rh.ray.org_z = float(o.z);
   rh.ray.dir_x = float(r.direction.x);
   rh.ray.dir_y = float(r.direction.y);
   rh.ray.dir_z = float(r.direction.z);

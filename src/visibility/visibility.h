@@ -63,6 +63,7 @@ class Visibility {
   struct Impl;
   std::unique_ptr<Impl> impl_;
   double epsilon_ = 0;
+  Vec3 origin_;  // the centre of the geometry's bounds: Embree's float copy is relative to it
   std::size_t triangle_count_ = 0;
   /// Per-thread ray counters on their own cache lines: one shared atomic
   /// costs more than the ray itself when two threads hammer it.

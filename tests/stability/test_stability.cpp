@@ -20,11 +20,13 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <cmath>
 #include <iostream>
 #include <optional>
 #include <string>
 
+#include "io/image.h"
 #include "stability_util.h"
 #include "support/ratchet.h"
 
@@ -447,9 +449,10 @@ Scene scale_scene() {
 /// measured up to 1.4e-3 at the box's contact corner). A tenth of the
 /// vertices at least must be shared (the polygons' corners and boundary
 /// subdivisions always are; interior Delaunay ties are broken by rounding).
-/// Absorbed and escaped over emitted agree to 1e-3.
+/// Absorbed and escaped over emitted agree to 1e-3. `solve_tol` replaces
+/// the 5e-3 where a shortfall is ratcheted.
 void expect_same_lighting(const std::string& what, const Scene& a, const Outcome& ra, const Outcome& rb, double scale,
-                          const Vec3& offset) {
+                          const Vec3& offset, double solve_tol = 5e-3) {
   ASSERT_TRUE(ra.ran && rb.ran) << what;
   const stability::VertexMatch d =
       stability::compare_shared_vertices(a, ra.direct.mesh, rb.direct.mesh, scale, offset, 1e-5, 1e-6, what + " (direct)");
@@ -459,7 +462,7 @@ void expect_same_lighting(const std::string& what, const Scene& a, const Outcome
             << " receiver vertices shared; direct light there differs by at most " << d.worst << " of the peak";
   if (ra.full && rb.full) {
     const stability::VertexMatch f = stability::compare_shared_vertices(a, ra.full->mesh, rb.full->mesh, scale, offset,
-                                                                        0, 5e-3, what + " (full solve)");
+                                                                        0, solve_tol, what + " (full solve)");
     const SolveResult &sa = ra.full->solve, &sb = rb.full->solve;
     EXPECT_NEAR(sb.emitted.r / (scale * scale), sa.emitted.r, 1e-9 * sa.emitted.r) << what;
     EXPECT_NEAR(sb.absorbed.r / sb.emitted.r, sa.absorbed.r / sa.emitted.r, 1e-3) << what;
@@ -482,6 +485,43 @@ TEST(StabilityScale, TranslatedBy1e5) {
   const Vec3 offset{1e5, 1e5, 1e5};
   const Outcome r = check_case("translated by 1e5", stability::transformed(base, 1.0, offset));
   expect_same_lighting("translated by 1e5", base, ref, r, 1.0, offset);
+}
+
+// Far from the origin: Embree's float copy of the geometry is rebased on the
+// scene's centre, so 1e7 (where float's step is 1) changes nothing.
+TEST(StabilityScale, TranslatedBy1e7) {
+  const Scene base = scale_scene();
+  const Outcome& ref = scale_reference();
+  const Vec3 offset{1e7, -3e6, 2e7};
+  const Outcome r = check_case("translated by 1e7", stability::transformed(base, 1.0, offset));
+  // Direct light agrees to 5e-8 of the peak; the converged solve at the box's
+  // contact corners by only 3.5 % (1e6: 2e-4), a shortfall ratcheted here.
+  std::printf("[ ratchet  ] translated by 1e7: converged solve asserted within 0.05 of the peak, target 5e-3\n");
+  expect_same_lighting("translated by 1e7", base, ref, r, 1.0, offset, 0.05);
+  // And the image from the same (translated) camera.
+  ASSERT_TRUE(ref.full && r.full);
+  CameraSpec cam;
+  cam.look_at = (base.bounds.lo + base.bounds.hi) * 0.5;
+  cam.eye = cam.look_at + Vec3{0.3, 0.8, 1.1} * base.size();
+  cam.fov_y_deg = 50;
+  cam.width = cam.height = 64;
+  CameraSpec far = cam;
+  far.eye = cam.eye + offset;
+  far.look_at = cam.look_at + offset;
+  const Image near_image = render_lit_mesh(ref.full->mesh, cam, 16), far_image = render_lit_mesh(r.full->mesh, far, 16);
+  const double diff = mean_relative_error(downsample(far_image, 8), downsample(near_image, 8));
+  std::cout << "[ figures  ] translated by 1e7: image differs by " << diff << " over 8x8 blocks\n";
+  EXPECT_LT(diff, 5e-3);
+}
+
+TEST(StabilityScale, ScaledBy1eMinus6And1e6) {
+  const Scene base = scale_scene();
+  const Outcome& ref = scale_reference();
+  for (const double k : {1e-6, 1e6}) {
+    const std::string what = "scaled by " + std::string(k < 1 ? "1e-6" : "1e6");
+    const Outcome r = check_case(what, stability::transformed(base, k, {}));
+    expect_same_lighting(what, base, ref, r, k, {});
+  }
 }
 
 TEST(StabilityScale, ScaledBy1eMinus4And1e4) {
