@@ -514,21 +514,13 @@ TEST(StabilityScale, TranslatedBy1e7) {
   EXPECT_LT(diff, 5e-3);
 }
 
-TEST(StabilityScale, ScaledBy1eMinus6And1e6) {
+TEST(StabilityScale, ScaledBy1eMinus6To1e6) {
   const Scene base = scale_scene();
   const Outcome& ref = scale_reference();
-  for (const double k : {1e-6, 1e6}) {
-    const std::string what = "scaled by " + std::string(k < 1 ? "1e-6" : "1e6");
-    const Outcome r = check_case(what, stability::transformed(base, k, {}));
-    expect_same_lighting(what, base, ref, r, k, {});
-  }
-}
-
-TEST(StabilityScale, ScaledBy1eMinus4And1e4) {
-  const Scene base = scale_scene();
-  const Outcome& ref = scale_reference();
-  for (const double k : {1e-4, 1e4}) {
-    const std::string what = "scaled by " + std::string(k < 1 ? "1e-4" : "1e4");
+  for (const double k : {1e-6, 1e-4, 1e4, 1e6}) {
+    char what_buf[32];
+    std::snprintf(what_buf, sizeof what_buf, "scaled by %g", k);
+    const std::string what = what_buf;
     const Outcome r = check_case(what, stability::transformed(base, k, {}));
     expect_same_lighting(what, base, ref, r, k, {});
   }
