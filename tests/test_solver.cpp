@@ -104,6 +104,21 @@ TEST_P(Bounces, EachBounceAddsTheNextTermOfTheSeries) {
   }
 }
 
+// A huge bounce count ends when the light has died out (a sweep changes
+// nothing, a bounce underflows), with the series' limit E / (1 - rho), and
+// no sooner than the light has.
+TEST_P(Bounces, AHugeCountStopsWhenNothingIsLeftToBounce) {
+  MeshCommandOptions o = options(0.25);
+  o.solver.bounces = 2000000000;
+  o.solver.method = GetParam();
+  const LitScene lit = run_mesh_stage(furnace_box(0.5f, float(1.0 / kPi)), o);
+  for (const Rgb& b : lit.mesh.radiosity) ASSERT_NEAR(b.g, 2.0, 1e-5);
+  if (GetParam() == SolverMethod::hierarchical) {
+    EXPECT_LT(lit.solve.iterations, 5000) << "ran on after the sweeps stopped changing anything";
+    EXPECT_GT(lit.solve.iterations, 40) << "stopped while 0.5^k was still above double's resolution";
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(Solvers, Bounces,
                          ::testing::Values(SolverMethod::hierarchical, SolverMethod::shooting),
                          [](const auto& info) { return solver_name(info.param); });

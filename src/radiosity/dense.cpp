@@ -218,6 +218,8 @@ void solve_bounces(const Elements& e, const FactorMatrix& fm, int bounces, State
   std::vector<RgbD> last = s.reflected;  // bounce 0: rho * H_direct
   std::vector<double> col;
   for (int b = 0; b < bounces; ++b) {
+    // Once every bounce has died out (underflowed to 0) the rest add nothing.
+    if (std::all_of(last.begin(), last.end(), [](const RgbD& x) { return x.is_black(); })) break;
     std::vector<RgbD> h(n);
     for (std::size_t j = 0; j < n; ++j) {
       if (last[j].is_black()) continue;

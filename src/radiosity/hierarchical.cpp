@@ -801,7 +801,10 @@ void gather(const Context& c, Hierarchy& h) {
 int solve(const Context& c, Hierarchy& h, int sweeps, double stop, double& last_change) {
   int done = 0;
   last_change = HUGE_VAL;
-  while (sweeps < 0 ? (done < 1000 && last_change > stop) : done < sweeps) {
+  // A fixed count stops early once a sweep changes nothing: in double the
+  // iterate is then a fixed point, and the remaining bounces would add
+  // exactly nothing (--bounces 100000 had run 2e5 sweeps at a residual of 0).
+  while (sweeps < 0 ? (done < 1000 && last_change > stop) : (done < sweeps && last_change > 0)) {
     gather(c, h);
     double change = 0;
     for (Node* n : h.leaves) change += std::abs(mean(n->next) - mean(n->reflected)) * n->area;
