@@ -257,6 +257,32 @@ TEST(Cli, GreyColoursByteOrderMarksAndUnusedVerticesReadAsMeant) {
   EXPECT_EQ(emitted(small_obj() + "v 1e12 0 0\n", kMtl), base);
 }
 
+// One colour encoding: re-rendering the lit mesh gives the PNG of the full
+// pipeline pixel for pixel, and both images say how they were made.
+TEST(Cli, ReRenderingTheLitMeshGivesThePngOfTheFullPipeline) {
+  TempDir dir;
+  const std::string obj = dir.write("scene.obj", small_obj()), cam = dir.write("scene.camera.json", kCamera);
+  dir.write("scene.mtl", kMtl);
+  ASSERT_EQ(test::run_penumbra("render '" + obj + "' -o '" + dir.file("a.png") + "' --lit-mesh '" +
+                                   dir.file("lit.ply") + "' --quiet",
+                               dir).exit_code,
+            0);
+  ASSERT_EQ(test::run_penumbra("render '" + dir.file("lit.ply") + "' -o '" + dir.file("b.exr") + "' --png '" +
+                                   dir.file("b.png") + "' --camera '" + cam + "' --quiet",
+                               dir).exit_code,
+            0);
+  const Image a = read_png(dir.file("a.png")), b = read_png(dir.file("b.png"));
+  ASSERT_EQ(a.pixels.size(), b.pixels.size());
+  for (std::size_t i = 0; i < a.pixels.size(); ++i)
+    ASSERT_TRUE(a.pixels[i] == b.pixels[i]) << "pixel " << i;
+  const std::string png = test::slurp(dir.file("b.png")), exr = test::slurp(dir.file("b.exr"));
+  for (const char* key : {"Software", "penumbra:camera", "penumbra:samples_per_pixel", "penumbra:exposure"})
+    EXPECT_NE(png.find(std::string("tEXt") + key), std::string::npos) << key;
+  for (const char* key : {"penumbra:camera", "penumbra:display_exposure", "penumbra:pixels"})
+    EXPECT_NE(exr.find(key), std::string::npos) << key;
+  EXPECT_NE(png.find("\"fov_y_deg\": 40"), std::string::npos);
+}
+
 TEST(Cli, MissingSceneNamesTheFile) {
   TempDir dir;
   const RunResult r = test::run_penumbra("mesh '" + dir.file("absent.obj") + "' -o '" + dir.file("x.ply") + "'", dir);

@@ -178,15 +178,32 @@ struct RenderCli {
   double exposure = 0;
 };
 
+/// What an image says of itself, in its EXR attributes and PNG text chunks.
+void describe(Image& img, const std::string& input, const CameraSpec& cam, int spp) {
+  const auto vec = [](const Vec3& v) { return fmt::format("[{}, {}, {}]", v.x, v.y, v.z); };
+  img.metadata = {
+      {"Software", std::string("Penumbra ") + PENUMBRA_VERSION},
+      {"penumbra:input", input},
+      {"penumbra:camera", fmt::format(R"({{"eye": {}, "look_at": {}, "up": {}, "fov_y_deg": {}, "width": {}, "height": {}}})",
+                                      vec(cam.eye), vec(cam.look_at), vec(cam.up), cam.fov_y_deg, cam.width, cam.height)},
+      {"penumbra:samples_per_pixel", std::to_string(spp)},
+      {"penumbra:pixels", "linear radiance L = B / pi (W/m^2/sr) in the EXR; sRGB of clamp(exposure * L) in the PNG"}};
+}
+
 /// `-o` as EXR or, by its extension, as PNG; then --png.
-void write_images(const std::string& out, const RenderCli& r, const Image& img) {
+void write_images(const std::string& out, const RenderCli& r, Image img, const std::string& input,
+                  const CameraSpec& cam, int spp) {
   const double exposure = r.exposure > 0 ? r.exposure : auto_exposure(img.pixels);
+  describe(img, input, cam, spp);
   for (const std::string& path : {out, r.png}) {
     if (path.empty()) continue;
-    if (has_extension(path, ".png"))
-      write_png(path, img, exposure);
-    else
-      write_exr(path, img);
+    if (has_extension(path, ".png")) {
+      write_png(path, img, exposure);  // which records the exposure of its bytes
+      continue;
+    }
+    Image exr = img;
+    exr.metadata.emplace_back("penumbra:display_exposure", fmt::format("{}", exposure));
+    write_exr(path, exr);
     log_info("wrote {}", path);
   }
 }
@@ -199,7 +216,7 @@ int cmd_reference(const std::string& input, const std::string& out, const Render
   const auto bvh = build_scene_visibility(scene);
   const Image img = path_trace(scene, *bvh, PinholeCamera(cam, cam.width, cam.height), pt);
   OutputGroup outputs;
-  write_images(out, r, img);
+  write_images(out, r, img, input, cam, pt.spp);
   outputs.commit();
   return 0;
 }
@@ -288,7 +305,7 @@ int render_lit_file(const Cli& c, const CameraSpec& cam) {
   t.load = load.seconds();
   const Image img = render_lit_mesh(mesh, cam, c.render.spp, &t.render);
   OutputGroup outputs;
-  write_images(c.output, c.render, img);
+  write_images(c.output, c.render, img, c.input, cam, c.render.spp);
   t.total = total.seconds();
   if (!c.mesh.report.empty()) {
     ReportInput ri;
@@ -313,7 +330,7 @@ int cmd_render(Cli& c) {
   if (c.mesh.stats) print_stats(lit);
   const Image img = render_lit_mesh(lit.mesh, cam, c.render.spp, &lit.timings.render);
   OutputGroup outputs;
-  write_images(c.output, c.render, img);
+  write_images(c.output, c.render, img, c.input, cam, c.render.spp);
   if (!c.render.lit_out.empty()) {
     LitMeshOutput out = c.lit;
     out.camera = cam;

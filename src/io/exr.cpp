@@ -6,6 +6,7 @@
 #include <ImfInputFile.h>
 #include <ImfOutputFile.h>
 #include <ImfStdIO.h>
+#include <ImfStringAttribute.h>
 
 #include <cerrno>
 #include <cstring>
@@ -60,6 +61,7 @@ void write_exr_file(const std::string& path, const std::string& tmp, const Image
     Imf::Header header(image.width, image.height);
     header.compression() = Imf::ZIP_COMPRESSION;
     for (const char* name : kChannels) header.channels().insert(name, Imf::Channel(Imf::FLOAT));
+    for (const auto& [key, value] : image.metadata) header.insert(key, Imf::StringAttribute(value));
     Imf::OutputFile file(stream, header);
     file.setFrameBuffer(rgb_frame_buffer(image.pixels.data(), header.dataWindow(), image.width));
     file.writePixels(image.height);

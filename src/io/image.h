@@ -11,6 +11,9 @@ namespace penumbra {
 struct Image {
   int width = 0, height = 0;
   std::vector<Rgb> pixels;  // row-major, top row first
+  /// Key and value text written with the pixels: EXR string attributes and
+  /// PNG tEXt chunks (keys of 1 to 79 Latin-1 characters).
+  std::vector<std::pair<std::string, std::string>> metadata;
   Image() = default;
   Image(int w, int h) : width(w), height(h), pixels(std::size_t(w) * std::size_t(h)) {}
   Rgb& at(int x, int y) { return pixels[std::size_t(y) * std::size_t(width) + std::size_t(x)]; }

@@ -2,6 +2,7 @@
 #include <png.h>
 
 #include <algorithm>
+#include <charconv>
 #include <cerrno>
 #include <cmath>
 #include <csetjmp>
@@ -62,7 +63,7 @@ void on_png_warning(png_structp, png_const_charp) {}
 /// Encodes `rgb` (3 bytes per pixel, rows top first) into `file`. Returns an
 /// empty string on success. Only trivially destructible locals live here,
 /// because libpng reports errors with longjmp.
-std::string encode_png(FILE* file, int width, int height, const unsigned char* rgb) {
+std::string encode_png(FILE* file, int width, int height, const unsigned char* rgb, png_text* text, int texts) {
   PngError err;
   png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &err, on_png_error, on_png_warning);
   if (!png) return "out of memory";
@@ -79,6 +80,7 @@ std::string encode_png(FILE* file, int width, int height, const unsigned char* r
   png_set_IHDR(png, info, png_uint_32(width), png_uint_32(height), 8, PNG_COLOR_TYPE_RGB, PNG_INTERLACE_NONE,
                PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
   png_set_sRGB_gAMA_and_cHRM(png, info, PNG_sRGB_INTENT_PERCEPTUAL);
+  if (texts > 0) png_set_text(png, info, text, texts);
   png_write_info(png, info);
   for (int y = 0; y < height; ++y) png_write_row(png, rgb + std::size_t(y) * std::size_t(width) * 3);
   png_write_end(png, info);
@@ -86,11 +88,26 @@ std::string encode_png(FILE* file, int width, int height, const unsigned char* r
   return {};
 }
 
-void write_png_file(const std::string& path, const std::string& tmp, int width, int height,
-                    const std::vector<unsigned char>& rgb) {
+/// tEXt chunks for the image's metadata and the exposure its bytes carry.
+/// The strings must outlive the chunks.
+std::vector<png_text> text_chunks(const std::vector<std::pair<std::string, std::string>>& metadata) {
+  std::vector<png_text> out;
+  for (const auto& [key, value] : metadata) {
+    png_text t{};
+    t.compression = PNG_TEXT_COMPRESSION_NONE;
+    t.key = const_cast<char*>(key.c_str());
+    t.text = const_cast<char*>(value.c_str());
+    t.text_length = value.size();
+    out.push_back(t);
+  }
+  return out;
+}
+
+void write_png_file(const std::string& path, const std::string& tmp, const Image& image,
+                    const std::vector<unsigned char>& rgb, std::vector<png_text>& text) {
   FILE* file = std::fopen(tmp.c_str(), "wb");
   if (!file) throw RunError(path + ": cannot open " + tmp + ": " + std::strerror(errno));
-  std::string error = encode_png(file, width, height, rgb.data());
+  std::string error = encode_png(file, image.width, image.height, rgb.data(), text.data(), int(text.size()));
   // A full disk shows up as a stream error or a failing fclose, not in libpng.
   if (error.empty() && (std::fflush(file) != 0 || std::ferror(file))) error = std::strerror(errno);
   if (std::fclose(file) != 0 && error.empty()) error = std::strerror(errno);
@@ -105,8 +122,12 @@ void write_png(const std::string& path, const Image& image, double exposure) {
   std::vector<unsigned char> rgb(image.pixels.size() * 3);
   for (std::size_t i = 0; i < image.pixels.size(); ++i)
     for (int c = 0; c < 3; ++c) rgb[3 * i + std::size_t(c)] = tonemap_channel(image.pixels[i][c], exposure);
-  write_atomically(
-      path, [&](const std::string& tmp) { write_png_file(path, tmp, image.width, image.height, rgb); });
+  auto metadata = image.metadata;
+  char shortest[32];
+  metadata.emplace_back("penumbra:exposure",
+                        std::string(shortest, std::to_chars(shortest, shortest + sizeof shortest, exposure).ptr));
+  std::vector<png_text> text = text_chunks(metadata);
+  write_atomically(path, [&](const std::string& tmp) { write_png_file(path, tmp, image, rgb, text); });
 }
 
 Image read_png(const std::string& path) {
