@@ -42,6 +42,12 @@ std::string small_obj(const std::string& mtllib = "scene.mtl") {
          "usemtl light\nf 5 6 7 8\n";
 }
 
+/// Camera k of a small walkthrough around small_obj's scene.
+std::string fmt_camera(int k) {
+  return "{\"eye\":[" + std::to_string(0.2 * k) + ",0.5,-2],\"look_at\":[0.5,0.3,0.5],\"up\":[0,1,0],"
+         "\"fov_y_deg\":40,\"width\":24,\"height\":16}";
+}
+
 const char* kCamera = R"({"eye":[0.5,0.5,-2],"look_at":[0.5,0.5,0.5],"up":[0,1,0],"fov_y_deg":40,"width":32,"height":24})";
 
 struct BadInput {
@@ -281,6 +287,46 @@ TEST(Cli, ReRenderingTheLitMeshGivesThePngOfTheFullPipeline) {
   for (const char* key : {"penumbra:camera", "penumbra:display_exposure", "penumbra:pixels"})
     EXPECT_NE(exr.find(key), std::string::npos) << key;
   EXPECT_NE(png.find("\"fov_y_deg\": 40"), std::string::npos);
+}
+
+// A walkthrough's frames in one run: cameras from a JSON list and repeated
+// --camera, numbered into the '#' run of -o; each frame is the image a run
+// with that camera alone makes.
+TEST(Cli, AWalkthroughRendersEveryFrameInOneRun) {
+  TempDir dir;
+  const std::string obj = dir.write("scene.obj", small_obj());
+  dir.write("scene.mtl", kMtl);
+  const std::string lit = dir.file("lit.ply");
+  ASSERT_EQ(test::run_penumbra("mesh '" + obj + "' -o '" + lit + "' --quiet", dir).exit_code, 0);
+  std::vector<std::string> single;
+  std::string list = "[";
+  for (int k = 0; k < 3; ++k) {
+    const std::string cam = fmt_camera(k);
+    single.push_back(dir.write("cam" + std::to_string(k) + ".json", cam));
+    list += (k ? "," : "") + cam;
+  }
+  const std::string walk = dir.write("walk.json", list + "]");
+  const RunResult r = test::run_penumbra("render '" + lit + "' -o '" + dir.file("f.##.png") + "' --camera '" + walk +
+                                             "' --camera '" + single[0] + "' --quiet",
+                                         dir);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  for (int k = 0; k < 4; ++k) {
+    const std::string frame = dir.file("f.0" + std::to_string(k) + ".png");
+    ASSERT_TRUE(std::filesystem::exists(frame)) << frame;
+    ASSERT_EQ(test::run_penumbra("render '" + lit + "' -o '" + dir.file("one.png") + "' --camera '" +
+                                     single[std::size_t(k % 3)] + "' --quiet",
+                                 dir).exit_code,
+              0);
+    const Image a = read_png(frame), b = read_png(dir.file("one.png"));
+    ASSERT_EQ(a.pixels.size(), b.pixels.size());
+    EXPECT_TRUE(a.pixels == b.pixels) << "frame " << k;
+  }
+  const std::string bad = dir.write("bad.json", "[" + fmt_camera(0) + R"(,{"eye":[0,0,0],"look_at":[0,0,0],)"
+                                                    R"("up":[0,1,0],"fov_y_deg":40}])");
+  const RunResult e = test::run_penumbra("render '" + lit + "' -o '" + dir.file("g.png") + "' --camera '" + bad + "'", dir);
+  EXPECT_EQ(e.exit_code, 1);
+  EXPECT_NE(e.err.find("camera 2 of 2: "), std::string::npos) << e.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.file("g.0000.png"))) << "a refused walkthrough writes no frame";
 }
 
 TEST(Cli, MissingSceneNamesTheFile) {

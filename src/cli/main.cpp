@@ -173,7 +173,8 @@ ReportInput report_of(const LitScene& lit, const std::string& command, int threa
 }
 
 struct RenderCli {
-  std::string png, camera, lit_out;
+  std::string png, lit_out;
+  std::vector<std::string> cameras;  // each a camera or a JSON list of them: the frames
   int width = 0, height = 0, spp = RenderOptions{}.spp;
   double exposure = 0;
 };
@@ -190,12 +191,28 @@ void describe(Image& img, const std::string& input, const CameraSpec& cam, int s
       {"penumbra:pixels", "linear radiance L = B / pi (W/m^2/sr) in the EXR; sRGB of clamp(exposure * L) in the PNG"}};
 }
 
-/// `-o` as EXR or, by its extension, as PNG; then --png.
+/// Frame k of n written at `path`: itself for one frame; otherwise its last
+/// run of '#' replaced by k, zero-padded to the run's length ("walk.####.png"
+/// gives walk.0000.png ...), or, without one, ".k" (4 digits at least)
+/// before the extension.
+std::string frame_path(const std::string& path, std::size_t k, std::size_t n) {
+  if (n <= 1 || path.empty()) return path;
+  const std::size_t end = path.find_last_of('#');
+  if (end != std::string::npos) {
+    const std::size_t begin = path.find_last_not_of('#', end) + 1;
+    return path.substr(0, begin) + fmt::format("{:0{}}", k, end - begin + 1) + path.substr(end + 1);
+  }
+  const std::filesystem::path p(path);
+  return (p.parent_path() / (p.stem().string() + fmt::format(".{:04}", k) + p.extension().string())).string();
+}
+
+/// `-o` as EXR or, by its extension, as PNG; then --png; frame k of n.
 void write_images(const std::string& out, const RenderCli& r, Image img, const std::string& input,
-                  const CameraSpec& cam, int spp) {
+                  const CameraSpec& cam, int spp, std::size_t k = 0, std::size_t n = 1) {
   const double exposure = r.exposure > 0 ? r.exposure : auto_exposure(img.pixels);
   describe(img, input, cam, spp);
-  for (const std::string& path : {out, r.png}) {
+  for (const std::string& pattern : {out, r.png}) {
+    const std::string path = frame_path(pattern, k, n);
     if (path.empty()) continue;
     if (has_extension(path, ".png")) {
       write_png(path, img, exposure);  // which records the exposure of its bytes
@@ -211,12 +228,14 @@ void write_images(const std::string& out, const RenderCli& r, Image img, const s
 int cmd_reference(const std::string& input, const std::string& out, const RenderCli& r,
                   PathTracerOptions pt) {
   require_readable(input);
-  const CameraSpec cam = resolve_camera(input, r.camera, r.width, r.height);
+  const std::vector<CameraSpec> cams = resolve_cameras(input, r.cameras, r.width, r.height);
   const Scene scene = load_obj(input);
   const auto bvh = build_scene_visibility(scene);
-  const Image img = path_trace(scene, *bvh, PinholeCamera(cam, cam.width, cam.height), pt);
   OutputGroup outputs;
-  write_images(out, r, img, input, cam, pt.spp);
+  for (std::size_t k = 0; k < cams.size(); ++k) {
+    const Image img = path_trace(scene, *bvh, PinholeCamera(cams[k], cams[k].width, cams[k].height), pt);
+    write_images(out, r, img, input, cams[k], pt.spp, k, cams.size());
+  }
   outputs.commit();
   return 0;
 }
@@ -276,6 +295,7 @@ struct Cli {
   CompareCli compare;
   ErrorCli error;
   LitMeshOutput lit;
+  std::string lit_camera;  // mesh --camera: the glTF's camera
   int svg_polygon = 0;
   std::string input, output, other;
 };
@@ -284,7 +304,7 @@ int cmd_mesh(Cli& c) {
   Timer total;
   require_readable(c.input);
   LitMeshOutput out = c.lit;
-  if (lit_mesh_format(c.output) != LitMeshFormat::ply) out.camera = find_camera(c.input, c.render.camera);
+  if (lit_mesh_format(c.output) != LitMeshFormat::ply) out.camera = find_camera(c.input, c.lit_camera);
   LitScene lit = run_mesh_stage(c.input, finish(c.mesh));
   if (c.mesh.stats) print_stats(lit);
   OutputGroup outputs;
@@ -296,16 +316,26 @@ int cmd_mesh(Cli& c) {
   return 0;
 }
 
+/// Every frame of the walkthrough from `mesh`, its seconds into `render_s`.
+void render_frames(const Cli& c, const Mesh& mesh, const std::vector<CameraSpec>& cams, double& render_s) {
+  for (std::size_t k = 0; k < cams.size(); ++k) {
+    double seconds = 0;
+    const Image img = render_lit_mesh(mesh, cams[k], c.render.spp, &seconds);
+    render_s += seconds;
+    write_images(c.output, c.render, img, c.input, cams[k], c.render.spp, k, cams.size());
+    if (cams.size() > 1) log_info("frame {} of {} in {:.2f} s", k + 1, cams.size(), seconds);
+  }
+}
+
 /// `render LIT.ply|glb|gltf`: re-render a preprocessed mesh, no solve (walkthroughs).
-int render_lit_file(const Cli& c, const CameraSpec& cam) {
+int render_lit_file(const Cli& c, const std::vector<CameraSpec>& cams) {
   Timer total;
   Timings t;
   Timer load;
   const Mesh mesh = read_lit_mesh(c.input);
   t.load = load.seconds();
-  const Image img = render_lit_mesh(mesh, cam, c.render.spp, &t.render);
   OutputGroup outputs;
-  write_images(c.output, c.render, img, c.input, cam, c.render.spp);
+  render_frames(c, mesh, cams, t.render);
   t.total = total.seconds();
   if (!c.mesh.report.empty()) {
     ReportInput ri;
@@ -324,16 +354,15 @@ int render_lit_file(const Cli& c, const CameraSpec& cam) {
 int cmd_render(Cli& c) {
   Timer total;
   require_readable(c.input);
-  const CameraSpec cam = resolve_camera(c.input, c.render.camera, c.render.width, c.render.height);
-  if (is_lit_mesh(c.input)) return render_lit_file(c, cam);
+  const std::vector<CameraSpec> cams = resolve_cameras(c.input, c.render.cameras, c.render.width, c.render.height);
+  if (is_lit_mesh(c.input)) return render_lit_file(c, cams);
   LitScene lit = run_mesh_stage(c.input, finish(c.mesh));
   if (c.mesh.stats) print_stats(lit);
-  const Image img = render_lit_mesh(lit.mesh, cam, c.render.spp, &lit.timings.render);
   OutputGroup outputs;
-  write_images(c.output, c.render, img, c.input, cam, c.render.spp);
+  render_frames(c, lit.mesh, cams, lit.timings.render);
   if (!c.render.lit_out.empty()) {
     LitMeshOutput out = c.lit;
-    out.camera = cam;
+    out.camera = cams.front();
     write_lit_mesh(c.render.lit_out, lit, out);
   }
   lit.timings.total = total.seconds();
@@ -380,7 +409,7 @@ CLI::App* add_mesh_command(CLI::App& app, Cli& c) {
   mesh->get_option("--output")->check(extension_in({".ply", ".glb", ".gltf"}));
   mesh->add_option("--exposure", c.lit.exposure, "viewer colours' exposure (default: automatic)")
       ->check(kFinite)->check(CLI::PositiveNumber);
-  mesh->add_option("--camera", c.render.camera, "glTF: camera JSON written as its camera (default: SCENE.camera.json)");
+  mesh->add_option("--camera", c.lit_camera, "glTF: camera JSON written as its camera (default: SCENE.camera.json)");
   add_lit_mesh_options(*mesh, c.lit);
   add_mesh_options(*mesh, c.mesh);
   add_common(*mesh, c.common);
@@ -391,7 +420,10 @@ CLI::App* add_mesh_command(CLI::App& app, Cli& c) {
 void add_image_options(CLI::App& cmd, RenderCli& r) {
   cmd.get_option("--output")->check(extension_in({".exr", ".png"}));
   cmd.add_option("--png", r.png, "also write a tone-mapped sRGB PNG")->check(extension_in({".png"}));
-  cmd.add_option("--camera", r.camera, "camera JSON (default: SCENE.camera.json)");
+  cmd.add_option("--camera", r.cameras,
+                 "camera JSON, or a JSON list of cameras; repeat for more frames, written as -o with each "
+                 "'#' run (or .NNNN) numbered (default: SCENE.camera.json)")
+      ->allow_extra_args(false);
   cmd.add_option("--width", r.width, "image width")->check(CLI::Range(1, 16384));
   cmd.add_option("--height", r.height, "image height")->check(CLI::Range(1, 16384));
 }
@@ -498,8 +530,11 @@ void check_command_files(const CLI::App& app, const Cli& c) {
   const std::string command = chosen_command(app);
   std::vector<std::string> inputs = {c.input};
   if (command == " compare" || command == " error") inputs.push_back(c.other);
-  if (!c.render.camera.empty()) inputs.push_back(c.render.camera);
-  else if (auto beside = camera_beside(c.input)) inputs.push_back(*beside);
+  std::vector<std::string> cameras = command == " mesh" ? std::vector<std::string>{} : c.render.cameras;
+  if (command == " mesh" && !c.lit_camera.empty()) cameras.push_back(c.lit_camera);
+  for (const std::string& cam : cameras) inputs.push_back(cam);
+  if (cameras.empty())
+    if (auto beside = camera_beside(c.input)) inputs.push_back(*beside);
   std::vector<std::pair<std::string, std::string>> outputs;
   const auto add = [&](const char* flag, const std::string& path) {
     if (!path.empty()) outputs.emplace_back(flag, path);

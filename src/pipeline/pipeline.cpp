@@ -146,6 +146,22 @@ std::optional<CameraSpec> find_camera(const std::string& scene_path, const std::
   return std::nullopt;
 }
 
+std::vector<CameraSpec> resolve_cameras(const std::string& scene_path, const std::vector<std::string>& explicit_paths,
+                                        int width, int height) {
+  std::vector<CameraSpec> out;
+  for (const std::string& path : explicit_paths)
+    for (CameraSpec c : load_cameras(path)) out.push_back(c);
+  if (explicit_paths.empty()) {
+    if (auto beside = camera_beside(scene_path)) out = load_cameras(*beside);
+    else out.push_back(resolve_camera(scene_path, "", width, height));  // says where to put one
+  }
+  for (CameraSpec& c : out) {
+    if (width > 0) c.width = width;
+    if (height > 0) c.height = height;
+  }
+  return out;
+}
+
 CameraSpec resolve_camera(const std::string& scene_path, const std::string& explicit_path, int width,
                           int height) {
   std::optional<CameraSpec> cam = find_camera(scene_path, explicit_path);

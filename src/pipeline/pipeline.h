@@ -130,6 +130,13 @@ Mesh read_lit_mesh(const std::string& path);
 /// Renders a lit mesh (from run_mesh_stage or read_ply) with `camera`.
 Image render_lit_mesh(const Mesh& mesh, const CameraSpec& camera, int spp, double* seconds = nullptr);
 
+/// The frames to render: every camera of every file in `explicit_paths` (a
+/// file holds one camera or a JSON list of them), in order; with none,
+/// SCENE.camera.json's. width/height overridden when > 0. Throws InputError
+/// when there is no camera at all.
+std::vector<CameraSpec> resolve_cameras(const std::string& scene_path, const std::vector<std::string>& explicit_paths,
+                                        int width, int height);
+
 /// `explicit_path`'s camera, else SCENE.camera.json's, else none.
 std::optional<CameraSpec> find_camera(const std::string& scene_path, const std::string& explicit_path);
 

@@ -167,8 +167,11 @@ void check_view(const CameraSpec& c, const Doc& doc) {
 
 }  // namespace
 
-CameraSpec parse_camera(const std::string& text, const std::string& path_for_errors) {
-  const json root = parse_json(text, path_for_errors);
+namespace {
+
+/// The camera of one JSON object; `text` finds the lines of its keys (empty:
+/// no lines, as for the entries of a list, whose keys repeat).
+CameraSpec camera_of(const json& root, const std::string& text, const std::string& path_for_errors) {
   if (!root.is_object())
     throw InputError(path_for_errors, 0,
                      fmt::format("expected a JSON object {{\"eye\": ..., ...}}, got {}", shown(root)));
@@ -184,13 +187,42 @@ CameraSpec parse_camera(const std::string& text, const std::string& path_for_err
   return c;
 }
 
-CameraSpec load_camera(const std::string& path) {
-  std::string text, why;
-  // A camera is a few hundred bytes; 1 MB leaves room for any comment or whitespace.
-  if (!read_text_file(path, &text, &why, std::uint64_t(1) << 20))
-    throw InputError(path, 0, "cannot read camera file: " + why);
-  return parse_camera(text, path);
+}  // namespace
+
+CameraSpec parse_camera(const std::string& text, const std::string& path_for_errors) {
+  return camera_of(parse_json(text, path_for_errors), text, path_for_errors);
 }
+
+std::vector<CameraSpec> parse_cameras(const std::string& text, const std::string& path_for_errors) {
+  const json root = parse_json(text, path_for_errors);
+  if (!root.is_array()) return {camera_of(root, text, path_for_errors)};
+  if (root.empty()) throw InputError(path_for_errors, 0, "an empty list of cameras");
+  std::vector<CameraSpec> out;
+  for (std::size_t k = 0; k < root.size(); ++k) {
+    try {
+      out.push_back(camera_of(root[k], "", path_for_errors));
+    } catch (const InputError& e) {
+      throw InputError(path_for_errors, 0, fmt::format("camera {} of {}: {}", k + 1, root.size(), e.message()));
+    }
+  }
+  return out;
+}
+
+namespace {
+
+std::string camera_text(const std::string& path) {
+  std::string text, why;
+  // A camera is a few hundred bytes; 64 MB holds a walkthrough of 100,000 of them.
+  if (!read_text_file(path, &text, &why, std::uint64_t(64) << 20))
+    throw InputError(path, 0, "cannot read camera file: " + why);
+  return text;
+}
+
+}  // namespace
+
+CameraSpec load_camera(const std::string& path) { return parse_camera(camera_text(path), path); }
+
+std::vector<CameraSpec> load_cameras(const std::string& path) { return parse_cameras(camera_text(path), path); }
 
 std::optional<std::string> camera_beside(const std::string& scene_path) {
   std::filesystem::path p(scene_path);

@@ -3,6 +3,7 @@
 
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "geometry/vec.h"
 
@@ -22,6 +23,10 @@ struct CameraSpec {
 /// malformed JSON, missing or non-finite fields, a degenerate view.
 CameraSpec load_camera(const std::string& path);
 CameraSpec parse_camera(const std::string& text, const std::string& path_for_errors);
+/// A camera file with one camera, or a JSON list of them (a walkthrough's
+/// frames); errors in a list name the camera ("camera 3 of 40: ...").
+std::vector<CameraSpec> load_cameras(const std::string& path);
+std::vector<CameraSpec> parse_cameras(const std::string& text, const std::string& path_for_errors);
 
 /// SCENE.camera.json beside SCENE.obj (also accepts SCENE.ply for re-renders:
 /// SCENE is the path without its extension). Empty when absent.
