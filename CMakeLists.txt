@@ -143,12 +143,14 @@ if(PENUMBRA_FUZZ)
   # The readers and what they call, instrumented; tinyobjloader compiled in.
   add_library(penumbra_fuzz_inputs STATIC
     src/scene/obj_loader.cpp src/scene/camera.cpp src/scene/scene.cpp src/geometry/polygon.cpp
-    src/geometry/vec.cpp src/util/log.cpp src/util/text_file.cpp src/render/camera.cpp
+    src/geometry/vec.cpp src/geometry/mesh.cpp src/util/log.cpp src/util/text_file.cpp src/render/camera.cpp
+    src/io/ply.cpp src/io/gltf.cpp src/io/png.cpp src/io/exr.cpp src/io/image.cpp src/io/atomic_file.cpp
     tools/fuzz/tinyobj_impl.cpp)
   target_include_directories(penumbra_fuzz_inputs PUBLIC ${CMAKE_SOURCE_DIR}/src)
-  target_compile_definitions(penumbra_fuzz_inputs PUBLIC TINYOBJLOADER_USE_DOUBLE)
+  target_compile_definitions(penumbra_fuzz_inputs PUBLIC TINYOBJLOADER_USE_DOUBLE
+                             PENUMBRA_VERSION="${PROJECT_VERSION}")
   target_compile_options(penumbra_fuzz_inputs PUBLIC ${PENUMBRA_SANITIZE} -fsanitize=fuzzer-no-link)
-  target_link_libraries(penumbra_fuzz_inputs PUBLIC fmt::fmt nlohmann_json::nlohmann_json)
+  target_link_libraries(penumbra_fuzz_inputs PUBLIC fmt::fmt nlohmann_json::nlohmann_json OpenEXR::OpenEXR PNG::PNG)
   file(GLOB PENUMBRA_FUZZ_HARNESSES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tools/fuzz/fuzz_*.cpp)
   foreach(harness ${PENUMBRA_FUZZ_HARNESSES})
     get_filename_component(name ${harness} NAME_WE)

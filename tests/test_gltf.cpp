@@ -179,6 +179,57 @@ TEST(Gltf, RefusesWhatAViewerCouldNotShow) {
   }
 }
 
+// Hostile structure in an otherwise valid file: a node graph that repeats
+// (which a recursive reader would walk exponentially often), an accessor whose
+// count overflows its buffer's bounds, float indices.
+TEST(Gltf, HostileStructureIsRefusedNotWalked) {
+  TempDir dir;
+  write_gltf(dir.file("ok.gltf"), two_squares(), {}, {});
+  const json good = json::parse(test::slurp(dir.file("ok.gltf")));
+  const auto refused = [&](json doc, const std::string& fragment) {
+    dir.write("bad.gltf", doc.dump());
+    try {
+      read_gltf(dir.file("bad.gltf"));
+      ADD_FAILURE() << "accepted: " << fragment;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
+      EXPECT_EQ(e.file(), dir.file("bad.gltf"));
+    }
+  };
+  json cycle = good;
+  cycle["nodes"][0]["children"] = {0};
+  refused(cycle, "reached twice");
+  json diamond = good;  // 40 levels of nodes each naming the next twice: 2^40 walks
+  diamond["nodes"] = json::array();
+  for (int k = 0; k < 40; ++k) diamond["nodes"].push_back({{"children", {k + 1, k + 1}}});
+  diamond["nodes"].push_back({{"mesh", 0}});
+  diamond["scenes"][0]["nodes"] = {0};
+  refused(diamond, "reached twice");
+  json huge = good;
+  huge["accessors"][0]["count"] = std::size_t(1) << 62;
+  refused(huge, "reaches past its buffer");
+  json float_indices = good;
+  const std::size_t ia = good["meshes"][0]["primitives"][0]["indices"];
+  float_indices["accessors"][ia]["componentType"] = 5126;
+  refused(float_indices, "indices stored as floats");
+  json bad_type = good;
+  bad_type["asset"]["extras"] = 5;
+  refused(bad_type, "wrong type");
+  // Found by fuzz_gltf: a URI that is no data URI is a file beside the glTF;
+  // when it is missing the error names the glTF (and the buffer's file).
+  json external = good;
+  external["buffers"][0]["uri"] = "dat!:application/octet-stream;base64,AAAA";
+  refused(external, "buffer 0 (");
+  // Found by fuzz_gltf: a float where an integer belongs (nlohmann casts it,
+  // undefined behaviour beyond int).
+  json fractional = good;
+  fractional["accessors"][0]["componentType"] = 512688877776.88;
+  refused(fractional, "componentType is 512688877776.88, not a non-negative integer");
+  json negative = good;
+  negative["accessors"][0]["count"] = -3;
+  refused(negative, "count is -3");
+}
+
 const char* kScene =
     "mtllib s.mtl\nv 0 0 0\nv 1 0 0\nv 1 0 1\nv 0 0 1\nv 0.3 1 0.3\nv 0.7 1 0.3\nv 0.7 1 0.7\nv 0.3 1 0.7\n"
     "usemtl white\nf 1 4 3 2\nusemtl light\nf 5 6 7 8\n";

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer harnesses of tools/fuzz/ with clang (ASan + UBSan) into
 # build-fuzz/ (or $FUZZ_BUILD_DIR) and runs each for $FUZZ_SECONDS (default 60)
-# from the seed corpus in tests/fuzz_corpus/{obj,mtl,camera}/.
+# from the seed corpus in tests/fuzz_corpus/{obj,mtl,camera,ply,gltf}/.
 #
 #   bash tools/fuzz.sh                 # all harnesses, 60 s each
 #   FUZZ_SECONDS=300 bash tools/fuzz.sh obj camera
@@ -34,7 +34,7 @@ mkdir -p "$build"
 cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ \
   -DPENUMBRA_FUZZ=ON -DPENUMBRA_BUILD_TESTS=OFF -DPENUMBRA_BUILD_BENCHMARKS=OFF \
   > "$build/configure.log" 2>&1 || { cat "$build/configure.log"; exit 1; }
-all=(obj mtl camera)
+all=(obj mtl camera ply gltf)
 cmake --build "$build" -j "$jobs" --target "${all[@]/#/fuzz_}"
 
 # The harnesses hand the loader files: they write them under here.

@@ -31,7 +31,7 @@ static_assert(std::endian::native == std::endian::little, "glTF buffers are copi
 
 using nlohmann::json;
 constexpr double kPi = 3.14159265358979323846;
-constexpr int kFloat = 5126, kUnsignedInt = 5125;
+constexpr std::size_t kFloat = 5126, kUnsignedInt = 5125;
 constexpr int kArrayBuffer = 34962, kElementArrayBuffer = 34963;
 constexpr std::uint32_t kMagic = 0x46546C67, kJsonChunk = 0x4E4F534A, kBinChunk = 0x004E4942;
 
@@ -235,6 +235,18 @@ struct Source {
   [[noreturn]] void fail(const std::string& message) const { throw InputError(path, 0, message); }
 };
 
+/// A non-negative integer: nlohmann would cast a float or a negative number
+/// to std::size_t silently (undefined behaviour when out of range).
+std::size_t whole(const Source& src, const json& j, const char* what) {
+  if (j.is_number_unsigned() || (j.is_number_integer() && j.get<std::int64_t>() >= 0)) return j.get<std::size_t>();
+  src.fail(std::string(what) + " is " + j.dump().substr(0, 40) + ", not a non-negative integer");
+}
+
+/// whole() of obj[key], or `fallback` when the key is absent.
+std::size_t whole_or(const Source& src, const json& obj, const char* key, std::size_t fallback) {
+  return obj.contains(key) ? whole(src, obj[key], key) : fallback;
+}
+
 std::uint32_t get32(const std::string& s, std::size_t at) {
   std::uint32_t v = 0;
   std::memcpy(&v, s.data() + at, 4);
@@ -278,9 +290,9 @@ void load_buffer(Source& src) {
   } else if (!uri.empty()) {
     const std::string file = (std::filesystem::path(src.path).parent_path() / uri).string();
     std::string why;
-    if (!read_text_file(file, &src.bin, &why)) throw InputError(file, 0, why);
+    if (!read_text_file(file, &src.bin, &why)) src.fail("buffer 0 (" + file + "): " + why);
   }
-  if (src.bin.size() < buffers[0].value("byteLength", std::size_t(0))) src.fail("buffer 0 is shorter than its byteLength");
+  if (src.bin.size() < whole_or(src, buffers[0], "byteLength", 0)) src.fail("buffer 0 is shorter than its byteLength");
 }
 
 Source parse(const std::string& path) {
@@ -296,25 +308,35 @@ Source parse(const std::string& path) {
   } catch (const json::exception& e) {
     src.fail(std::string("not glTF: ") + e.what());
   }
-  if (!src.doc.is_object() || src.doc.value("/asset/version"_json_pointer, "") != "2.0")
-    src.fail("not glTF 2.0 (asset.version is not \"2.0\")");
+  const bool v2 = src.doc.is_object() && src.doc.contains("asset") && src.doc["asset"].is_object() &&
+                  src.doc["asset"].value("version", json()) == "2.0";
+  if (!v2) src.fail("not glTF 2.0 (asset.version is not \"2.0\")");
   load_buffer(src);
   return src;
 }
 
 /// Accessor `index` as doubles, `width` per element (normalized integers to [0, 1]).
 std::vector<double> read_accessor(const Source& src, const json& index, std::size_t width) {
-  const json& a = src.doc.at("accessors").at(index.get<std::size_t>());
-  const int type = a.at("componentType");
-  constexpr std::pair<int, std::size_t> sizes[] = {{5121, 1}, {5123, 2}, {5125, 4}, {5126, 4}};
+  const json& a = src.doc.at("accessors").at(whole(src, index, "an accessor index"));
+  const std::size_t type = whole(src, a.at("componentType"), "componentType");
+  constexpr std::pair<std::size_t, std::size_t> sizes[] = {{5121, 1}, {5123, 2}, {5125, 4}, {5126, 4}};
   const auto* size = std::find_if(std::begin(sizes), std::end(sizes), [&](auto p) { return p.first == type; });
   if (size == std::end(sizes) || !a.contains("bufferView")) src.fail("an accessor of an unsupported kind");
-  const std::size_t count = a.at("count"), columns = a.at("type") == "SCALAR" ? 1 : a.at("type") == "VEC4" ? 4 : 3;
-  const json& view = src.doc.at("bufferViews").at(a["bufferView"].get<std::size_t>());
-  const std::size_t stride = view.value("byteStride", columns * size->second);
-  const std::size_t start = view.value("byteOffset", std::size_t(0)) + a.value("byteOffset", std::size_t(0));
-  if (columns < width || (count > 0 && start + (count - 1) * stride + columns * size->second > src.bin.size()))
-    src.fail("accessor " + index.dump() + " reaches past its buffer");
+  const std::string kind = a.at("type");
+  const std::size_t count = whole(src, a.at("count"), "count"), columns = kind == "SCALAR" ? 1 : kind == "VEC3" ? 3 : kind == "VEC4" ? 4 : 0;
+  if (columns < width) src.fail("accessor " + index.dump() + " is " + kind + ", not a " + std::to_string(width) + "-vector");
+  const json& view = src.doc.at("bufferViews").at(whole(src, a.at("bufferView"), "bufferView"));
+  const std::size_t element = columns * size->second, stride = whole_or(src, view, "byteStride", element);
+  const std::size_t view_start = whole_or(src, view, "byteOffset", 0);
+  const std::size_t view_length = whole(src, view.at("byteLength"), "byteLength");
+  const std::size_t offset = whole_or(src, a, "byteOffset", 0);
+  // Every bound checked without overflow: the view inside the buffer, the
+  // accessor's elements inside the view.
+  const bool fits = stride >= element && view_start <= src.bin.size() && view_length <= src.bin.size() - view_start &&
+                    offset <= view_length && (count == 0 || ((count - 1) <= (view_length - offset) / stride &&
+                                                             (count - 1) * stride + element <= view_length - offset));
+  if (!fits) src.fail("accessor " + index.dump() + " reaches past its buffer view or buffer");
+  const std::size_t start = view_start + offset;
   const double scale = a.value("normalized", false) ? 1.0 / double((1ull << (8 * size->second)) - 1) : 1.0;
   std::vector<double> out;
   out.reserve(count * width);
@@ -368,7 +390,7 @@ struct Reading {
 };
 
 void append_primitive(const Source& src, const json& prim, const Matrix& m, const Reading& r, Mesh& mesh) {
-  if (prim.value("mode", 4) != 4) src.fail("a primitive that is not a triangle list (mode 4)");
+  if (whole_or(src, prim, "mode", 4) != 4) src.fail("a primitive that is not a triangle list (mode 4)");
   const json& at = prim.at("attributes");
   if (!at.contains("_RADIOSITY") && !at.contains("COLOR_0"))
     src.fail("a primitive with neither _RADIOSITY nor COLOR_0: there is no light to show");
@@ -380,12 +402,17 @@ void append_primitive(const Source& src, const json& prim, const Matrix& m, cons
   if (b.size() != p.size() || poly.size() != n) src.fail("a primitive whose attributes differ in count");
   const double to_b = exact ? 1.0 : kPi / r.exposure;
   for (std::size_t v = 0; v < n; ++v) {
+    if (!(poly[v] >= 0 && poly[v] < 2147483647.0)) src.fail("a _POLYGON value that is no face index");
     mesh.positions.push_back(from_gltf(apply(m, {p[3 * v], p[3 * v + 1], p[3 * v + 2]}), r.metres_per_unit, r.z_up));
     mesh.radiosity.push_back(Rgb(float(b[3 * v] * to_b), float(b[3 * v + 1] * to_b), float(b[3 * v + 2] * to_b)));
     mesh.vertex_polygon.push_back(int(poly[v]));
   }
   std::vector<double> idx;
-  if (prim.contains("indices")) idx = read_accessor(src, prim["indices"], 1);
+  if (prim.contains("indices")) {
+    if (src.doc.at("accessors").at(whole(src, prim["indices"], "indices")).at("componentType") == kFloat)
+      src.fail("indices stored as floats");
+    idx = read_accessor(src, prim["indices"], 1);
+  }
   else for (std::size_t v = 0; v < n; ++v) idx.push_back(double(v));
   for (std::size_t t = 0; t + 2 < idx.size(); t += 3) {
     std::array<int, 3> tri{};
@@ -398,15 +425,37 @@ void append_primitive(const Source& src, const json& prim, const Matrix& m, cons
   }
 }
 
-void append_node(const Source& src, std::size_t index, const Matrix& parent, const Reading& r, Mesh& mesh, int depth) {
+void append_node(const Source& src, std::size_t index, const Matrix& parent, const Reading& r, Mesh& mesh,
+                 std::vector<bool>& seen) {
   const json& nodes = src.doc.at("nodes");
-  if (index >= nodes.size() || depth > 64) src.fail("a node index out of range, or nodes nested past 64 levels");
+  if (index >= nodes.size()) src.fail("a node index out of range");
+  if (seen.size() < nodes.size()) seen.resize(nodes.size(), false);
+  if (seen[index]) src.fail("node " + std::to_string(index) + " is reached twice: glTF's nodes form a forest");
+  seen[index] = true;
   const json& node = nodes[index];
   const Matrix m = multiply(parent, local_transform(node));
   if (node.contains("mesh"))
-    for (const json& prim : src.doc.at("meshes").at(node["mesh"].get<std::size_t>()).at("primitives"))
+    for (const json& prim : src.doc.at("meshes").at(whole(src, node["mesh"], "mesh")).at("primitives"))
       append_primitive(src, prim, m, r, mesh);
-  for (const json& child : node.value("children", json::array())) append_node(src, child, m, r, mesh, depth + 1);
+  for (const json& child : node.value("children", json::array()))
+    append_node(src, whole(src, child, "a child index"), m, r, mesh, seen);
+}
+
+/// The file's meshes as one, in scene coordinates when Penumbra wrote it.
+Mesh read_meshes(const Source& src) {
+  const json extras = src.doc.at("asset").value("extras", json::object());
+  Reading r;
+  r.metres_per_unit = extras.value("metres_per_unit", 1.0);
+  r.exposure = extras.value("exposure", 1.0);
+  r.z_up = extras.value("scene_up_axis", std::string("+Y")) == "+Z";
+  if (!(r.metres_per_unit > 0) || !(r.exposure > 0) || !std::isfinite(r.metres_per_unit) || !std::isfinite(r.exposure))
+    src.fail("asset.extras: metres_per_unit and exposure must be finite and positive");
+  Mesh mesh;
+  const Matrix identity = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+  const json& scene = src.doc.at("scenes").at(whole_or(src, src.doc, "scene", 0));
+  std::vector<bool> seen;
+  for (const json& n : scene.value("nodes", json::array())) append_node(src, whole(src, n, "a node index"), identity, r, mesh, seen);
+  return mesh;
 }
 
 }  // namespace
@@ -427,25 +476,18 @@ void write_gltf(const std::string& path, const Mesh& mesh, std::span<const int> 
 }
 
 Mesh read_gltf(const std::string& path) {
-  const Source src = parse(path);
-  const json extras = src.doc["asset"].value("extras", json::object());
-  Reading r;
-  r.metres_per_unit = extras.value("metres_per_unit", 1.0);
-  r.exposure = extras.value("exposure", 1.0);
-  r.z_up = extras.value("scene_up_axis", "+Y") == "+Z";
-  if (!(r.metres_per_unit > 0) || !(r.exposure > 0)) src.fail("asset.extras: metres_per_unit and exposure must be positive");
   Mesh mesh;
   try {
-    const Matrix identity = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
-    const json& scene = src.doc.at("scenes").at(src.doc.value("scene", std::size_t(0)));
-    for (const json& n : scene.value("nodes", json::array())) append_node(src, n, identity, r, mesh, 0);
+    mesh = read_meshes(parse(path));
   } catch (const json::exception& e) {
-    src.fail(std::string("a glTF field is missing or of the wrong type: ") + e.what());
+    throw InputError(path, 0, std::string("a glTF field is missing or of the wrong type: ") + e.what());
   }
+  const Source src{path, {}, {}};
   if (mesh.triangle_count() == 0) src.fail("no triangles in its default scene");
   for (std::size_t v = 0; v < mesh.vertex_count(); ++v)
-    if (!is_finite(mesh.positions[v]) || !mesh.radiosity[v].finite() || std::min({mesh.radiosity[v].r, mesh.radiosity[v].g, mesh.radiosity[v].b}) < 0)
-      src.fail("vertex " + std::to_string(v) + " has a position or radiosity that is not finite and non-negative");
+    if (!is_finite(mesh.positions[v]) || max_abs_component(mesh.positions[v]) > kMaxCoordinate ||
+        !mesh.radiosity[v].finite() || std::min({mesh.radiosity[v].r, mesh.radiosity[v].g, mesh.radiosity[v].b}) < 0)
+      src.fail("vertex " + std::to_string(v) + ": a position beyond 1e12 or a radiosity not finite and non-negative");
   return mesh;
 }
 
