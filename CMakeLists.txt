@@ -118,6 +118,11 @@ if(PENUMBRA_BUILD_TESTS)
            COMMAND bash ${CMAKE_SOURCE_DIR}/tests/viewer/walkthrough_test.sh $<TARGET_FILE:penumbra>
                    ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/walkthrough)
   set_tests_properties(walkthrough PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+  # The Blender bridge, headless (exit 77 without Blender).
+  add_test(NAME blender_bridge
+           COMMAND bash ${CMAKE_SOURCE_DIR}/tests/blender/bridge_test.sh $<TARGET_FILE:penumbra>
+                   ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/blender_bridge)
+  set_tests_properties(blender_bridge PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
 endif()
 
 # --- benchmarks --------------------------------------------------------------------

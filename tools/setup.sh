@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs the Debian packages Penumbra needs (idempotent). Run as root, or
 # with sudo available. The list is every package the CMake build finds, plus
-# Chromium for the walkthrough test; then the viewer's npm packages (three.js,
+# Chromium and Blender for the walkthrough and bridge tests; then the viewer's npm packages (three.js,
 # the Khronos glTF validator, playwright-core) into tools/viewer/node_modules.
 set -euo pipefail
 
@@ -10,7 +10,7 @@ PACKAGES=(
   libcgal-dev libembree-dev libopenmesh-dev libopenexr-dev libtbb-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libcli11-dev nlohmann-json3-dev libtinyobjloader-dev libpng-dev libfmt-dev
-  chromium
+  chromium blender
 )
 command -v npm > /dev/null || PACKAGES+=(nodejs npm)
 
