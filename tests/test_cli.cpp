@@ -604,7 +604,8 @@ TEST(CliReadme, SynopsisListsExactlyTheOptionsOfHelp) {
   Options mesh = names(help_options("mesh", dir));
   ASSERT_GT(mesh.size(), 10u);
   // "[mesh options]" is what meshes and solves; how the lit mesh is written is not part of it.
-  for (const char* output_option : {"--exposure", "--camera", "--unit", "--up"}) ASSERT_EQ(mesh.erase(output_option), 1u);
+  for (const char* output_option : {"--exposure", "--camera", "--unit", "--up", "--simplify"})
+    ASSERT_EQ(mesh.erase(output_option), 1u);
   const auto synopsis = readme_synopsis();
   for (const std::string& c : commands) {
     const auto entry = synopsis.find(c);

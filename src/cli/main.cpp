@@ -296,6 +296,7 @@ struct Cli {
   ErrorCli error;
   LitMeshOutput lit;
   std::string lit_camera;  // mesh --camera: the glTF's camera
+  double simplify = 0;     // mesh --simplify: the decimation's bound (0: none)
   int svg_polygon = 0;
   std::string input, output, other;
 };
@@ -307,6 +308,11 @@ int cmd_mesh(Cli& c) {
   if (lit_mesh_format(c.output) != LitMeshFormat::ply) out.camera = find_camera(c.input, c.lit_camera);
   LitScene lit = run_mesh_stage(c.input, finish(c.mesh));
   if (c.mesh.stats) print_stats(lit);
+  if (c.simplify > 0) {
+    SimplifyResult s = simplify_lit_mesh(lit, c.simplify);
+    lit.simplified = {c.simplify, s.triangles_before, s.worst};
+    lit.mesh = std::move(s.mesh);
+  }
   OutputGroup outputs;
   write_lit_mesh(c.output, lit, out);
   lit.timings.total = total.seconds();
@@ -409,6 +415,9 @@ CLI::App* add_mesh_command(CLI::App& app, Cli& c) {
   mesh->get_option("--output")->check(extension_in({".ply", ".glb", ".gltf"}));
   mesh->add_option("--exposure", c.lit.exposure, "viewer colours' exposure (default: automatic)")
       ->check(kFinite)->check(CLI::PositiveNumber);
+  mesh->add_option("--simplify", c.simplify,
+                   "decimate the lit mesh, keeping the light within this fraction of its solved value (e.g. 0.02)")
+      ->check(kFinite)->check(CLI::Range(1e-6, 1.0));
   mesh->add_option("--camera", c.lit_camera, "glTF: camera JSON written as its camera (default: SCENE.camera.json)");
   add_lit_mesh_options(*mesh, c.lit);
   add_mesh_options(*mesh, c.mesh);

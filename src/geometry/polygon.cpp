@@ -91,13 +91,6 @@ bool point_in_polygon(std::span<const Vec2> poly, const Vec2& p) {
   return inside;
 }
 
-double segment_distance(const Vec2& a, const Vec2& b, const Vec2& p) {
-  const Vec2 ab = b - a;
-  const double l2 = dot(ab, ab);
-  const double t = l2 > 0 ? std::clamp(dot(p - a, ab) / l2, 0.0, 1.0) : 0.0;
-  return length(p - (a + ab * t));
-}
-
 double boundary_distance(std::span<const Vec2> loop, const Vec2& p) {
   double d = HUGE_VAL;
   for (std::size_t i = 0, k = loop.size(); i < k; ++i) d = std::min(d, segment_distance(loop[i], loop[(i + 1) % k], p));

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <array>
+#include <algorithm>
 #include <span>
 #include <vector>
 
@@ -44,8 +45,14 @@ struct Frame {
 double signed_area(std::span<const Vec2> poly);
 /// Inside test for a 2D polygon (even-odd); points on the boundary are unspecified.
 bool point_in_polygon(std::span<const Vec2> poly, const Vec2& p);
-/// Distance from p to the segment [a, b].
-double segment_distance(const Vec2& a, const Vec2& b, const Vec2& p);
+/// Distance from p to the segment [a, b], in the plane or in space.
+template <class V>
+double segment_distance(const V& a, const V& b, const V& p) {
+  const V ab = b - a;
+  const double l2 = dot(ab, ab);
+  const double t = l2 > 0 ? std::clamp(dot(p - a, ab) / l2, 0.0, 1.0) : 0.0;
+  return length(p - (a + ab * t));
+}
 double segment_distance(const Vec3& a, const Vec3& b, const Vec3& p);
 /// Distance from p to the boundary of the closed 2D loop (its nearest edge).
 double boundary_distance(std::span<const Vec2> loop, const Vec2& p);

@@ -92,6 +92,13 @@ struct LitScene {
   std::vector<std::vector<std::array<Vec3, 2>>> boundary_edges;
   std::vector<std::vector<std::uint8_t>> boundary_edge_kinds;
   std::vector<std::string> warnings;
+  /// mesh --simplify: its bound, the triangles before, the largest change
+  /// relative to the bound's scale (tolerance 0: not simplified).
+  struct Simplified {
+    double tolerance = 0;
+    std::size_t triangles_before = 0;
+    double worst = 0;
+  } simplified;
 };
 
 /// Loads, meshes and solves. Throws InputError / RunError.
@@ -126,6 +133,17 @@ void write_lit_mesh(const std::string& path, const LitScene& lit, const LitMeshO
 
 /// Reads a lit mesh written by write_lit_mesh (PLY or glTF, by extension).
 Mesh read_lit_mesh(const std::string& path);
+
+/// The lit mesh decimated (mesh --simplify TOL): fewer triangles, each
+/// polygon's border and its D0 and D1 lines kept, and the interpolated
+/// radiosity at every vertex removed within TOL of its solved value (plus 1 %
+/// of the mean, so that the dark keeps no more than the light needs).
+struct SimplifyResult {
+  Mesh mesh;
+  std::size_t triangles_before = 0, triangles_after = 0;
+  double worst = 0;  // the largest change at a removed vertex, relative as the bound
+};
+SimplifyResult simplify_lit_mesh(const LitScene& lit, double tolerance);
 
 /// Renders a lit mesh (from run_mesh_stage or read_ply) with `camera`.
 Image render_lit_mesh(const Mesh& mesh, const CameraSpec& camera, int spp, double* seconds = nullptr);

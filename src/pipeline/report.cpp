@@ -72,6 +72,11 @@ void write_report(const std::string& path, const ReportInput& in) {
                  {"adaptive_points", lit->adaptive_points}, {"vertex_budget", lit->vertex_budget},
                  {"mesh_tolerance", lit->mesh_tolerance}};
     if (lit->estimated_error >= 0) j["mesh"]["estimated_direct_error"] = lit->estimated_error;
+    if (lit->simplified.tolerance > 0)
+      j["mesh"]["simplify"] = {{"tolerance", lit->simplified.tolerance},
+                               {"triangles_before", lit->simplified.triangles_before},
+                               {"triangles_after", lit->mesh.triangle_count()},
+                               {"largest_change", lit->simplified.worst}};
     j["stage_timings_s"] = {{"events", d.events_s}, {"arrangement", d.arrangement_s},
                             {"triangulation", d.triangulation_s}};
     j["warnings"] = lit->warnings;
