@@ -174,6 +174,7 @@ ReportInput report_of(const LitScene& lit, const std::string& command, int threa
 
 struct RenderCli {
   std::string png, lit_out;
+  bool wireframe = false;
   std::vector<std::string> cameras;  // each a camera or a JSON list of them: the frames
   int width = 0, height = 0, spp = RenderOptions{}.spp;
   double exposure = 0;
@@ -322,11 +323,15 @@ int cmd_mesh(Cli& c) {
   return 0;
 }
 
-/// Every frame of the walkthrough from `mesh`, its seconds into `render_s`.
-void render_frames(const Cli& c, const Mesh& mesh, const std::vector<CameraSpec>& cams, double& render_s) {
+/// Every frame of the walkthrough from `mesh`, its seconds into `render_s`;
+/// `lit` (when the scene was solved in this run) gives --wireframe the shadow boundaries.
+void render_frames(const Cli& c, const Mesh& mesh, const std::vector<CameraSpec>& cams, double& render_s,
+                   const LitScene* lit = nullptr) {
   for (std::size_t k = 0; k < cams.size(); ++k) {
     double seconds = 0;
-    const Image img = render_lit_mesh(mesh, cams[k], c.render.spp, &seconds);
+    Image img = render_lit_mesh(mesh, cams[k], c.render.spp, &seconds);
+    if (c.render.wireframe)
+      overlay_wireframe(img, mesh, cams[k], wire_edges(mesh, lit, 1.0 / auto_exposure(img.pixels)));
     render_s += seconds;
     write_images(c.output, c.render, img, c.input, cams[k], c.render.spp, k, cams.size());
     if (cams.size() > 1) log_info("frame {} of {} in {:.2f} s", k + 1, cams.size(), seconds);
@@ -365,7 +370,7 @@ int cmd_render(Cli& c) {
   LitScene lit = run_mesh_stage(c.input, finish(c.mesh));
   if (c.mesh.stats) print_stats(lit);
   OutputGroup outputs;
-  render_frames(c, lit.mesh, cams, lit.timings.render);
+  render_frames(c, lit.mesh, cams, lit.timings.render, &lit);
   if (!c.render.lit_out.empty()) {
     LitMeshOutput out = c.lit;
     out.camera = cams.front();
@@ -444,6 +449,8 @@ CLI::App* add_render_command(CLI::App& app, Cli& c) {
       ->check(CLI::Range(1, 65536));
   render->add_option("--exposure", c.render.exposure, "PNG exposure (default: automatic)")
       ->check(kFinite)->check(CLI::PositiveNumber);
+  render->add_flag("--wireframe", c.render.wireframe,
+                   "draw the element edges over the image, shadow boundaries by kind (D0 red, D1 blue, D2 green)");
   render->add_option("--lit-mesh", c.render.lit_out, "also write the lit mesh (PLY or glTF, by the extension)")
       ->check(extension_in({".ply", ".glb", ".gltf"}));
   add_lit_mesh_options(*render, c.lit);

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <set>
 
 #include <tbb/parallel_for.h>
 
@@ -144,6 +145,31 @@ std::optional<CameraSpec> find_camera(const std::string& scene_path, const std::
   if (!explicit_path.empty()) return load_camera(explicit_path);
   if (auto beside = camera_beside(scene_path)) return load_camera(*beside);
   return std::nullopt;
+}
+
+std::vector<WireEdge> wire_edges(const Mesh& mesh, const LitScene* lit, double level) {
+  std::vector<WireEdge> out;
+  std::set<std::pair<int, int>> seen;
+  for (const auto& t : mesh.triangles)
+    for (int k = 0; k < 3; ++k) {
+      const int a = t[std::size_t(k)], b = t[std::size_t((k + 1) % 3)];
+      if (seen.insert({std::min(a, b), std::max(a, b)}).second)
+        out.push_back({mesh.positions[std::size_t(a)], mesh.positions[std::size_t(b)], Rgb(0.45f * float(level))});
+    }
+  if (!lit) return out;
+  // On top, the shadow boundaries by kind, as the svg command colours them.
+  const Rgb kind_colour[3] = {Rgb(1, 0.1f, 0.1f), Rgb(0.2f, 0.4f, 1), Rgb(0.1f, 0.9f, 0.1f)};
+  for (std::size_t p = 0; p < lit->boundary_edges.size(); ++p)
+    for (std::size_t e = 0; e < lit->boundary_edges[p].size(); ++e) {
+      const int kind = std::min<int>(lit->boundary_edge_kinds[p][e], 2);
+      out.push_back({lit->boundary_edges[p][e][0], lit->boundary_edges[p][e][1], kind_colour[kind] * float(level)});
+    }
+  return out;
+}
+
+void overlay_wireframe(Image& image, const Mesh& mesh, const CameraSpec& spec, std::span<const WireEdge> edges) {
+  const auto bvh = build_mesh_visibility(mesh);
+  draw_wireframe(image, *bvh, PinholeCamera(spec, spec.width, spec.height), edges);
 }
 
 std::vector<CameraSpec> resolve_cameras(const std::string& scene_path, const std::vector<std::string>& explicit_paths,

@@ -14,6 +14,7 @@
 #include "meshing/mesher.h"
 #include "radiosity/direct.h"
 #include "radiosity/solver.h"
+#include "render/renderer.h"
 #include "scene/camera.h"
 #include "scene/scene.h"
 #include "visibility/shaft.h"
@@ -147,6 +148,13 @@ SimplifyResult simplify_lit_mesh(const LitScene& lit, double tolerance);
 
 /// Renders a lit mesh (from run_mesh_stage or read_ply) with `camera`.
 Image render_lit_mesh(const Mesh& mesh, const CameraSpec& camera, int spp, double* seconds = nullptr);
+
+/// render --wireframe: the mesh's element edges (grey), and, for a lit
+/// scene, its shadow boundaries on top (D0 red, D1 blue, D2 green), in
+/// linear colour at `level` (the image's bright end).
+std::vector<WireEdge> wire_edges(const Mesh& mesh, const LitScene* lit, double level);
+/// Draws `edges` over an image of `mesh` rendered from `spec`, hidden where a surface is in front.
+void overlay_wireframe(Image& image, const Mesh& mesh, const CameraSpec& spec, std::span<const WireEdge> edges);
 
 /// The frames to render: every camera of every file in `explicit_paths` (a
 /// file holds one camera or a JSON list of them), in order; with none,

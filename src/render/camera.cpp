@@ -27,4 +27,13 @@ Ray PinholeCamera::ray(double x, double y) const {
   return r;
 }
 
+bool PinholeCamera::project(const Vec3& p, double& x, double& y) const {
+  const Vec3 d = p - eye_;
+  const double depth = dot(d, forward_);
+  if (!(depth > 0)) return false;
+  x = (dot(d, right_) / (depth * tan_half_ * aspect_) + 1.0) * 0.5 * width_;
+  y = (1.0 - dot(d, up_) / (depth * tan_half_)) * 0.5 * height_;
+  return std::isfinite(x) && std::isfinite(y);
+}
+
 }  // namespace penumbra

@@ -11,6 +11,9 @@ class PinholeCamera {
   PinholeCamera(const CameraSpec& spec, int width, int height);
   /// Ray through image-plane position (x, y) in pixels, (0, 0) the top-left corner.
   Ray ray(double x, double y) const;
+  /// The image-plane position (pixels) of p; false when p is not in front of
+  /// the eye.
+  bool project(const Vec3& p, double& x, double& y) const;
   int width() const { return width_; }
   int height() const { return height_; }
 

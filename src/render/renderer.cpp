@@ -82,4 +82,36 @@ Image render_mesh(const Mesh& mesh, const Visibility& bvh, const PinholeCamera& 
   });
 }
 
+namespace {
+
+/// Draws the pixel at (x, y) when the edge point q is what its primary ray
+/// sees first: the hit lies within `tol` of q along the ray.
+void plot(Image& image, const Visibility& bvh, const PinholeCamera& cam, double x, double y, const Vec3& q, double tol,
+          const Rgb& colour) {
+  const int px = int(std::floor(x)), py = int(std::floor(y));
+  if (px < 0 || py < 0 || px >= image.width || py >= image.height) return;
+  const Ray r = cam.ray(px + 0.5, py + 0.5);
+  const Hit h = bvh.intersect(r);
+  const double depth = length(q - r.origin);
+  if (h.hit && h.t < depth - tol) return;  // something nearer hides the edge
+  image.at(px, py) = colour;
+}
+
+}  // namespace
+
+void draw_wireframe(Image& image, const Visibility& bvh, const PinholeCamera& cam, std::span<const WireEdge> edges) {
+  for (const WireEdge& e : edges) {
+    double xa, ya, xb, yb;
+    if (!cam.project(e.a, xa, ya) || !cam.project(e.b, xb, yb)) continue;
+    // One step per pixel along the longer image axis; the edge's own length
+    // (a few per mille) is how far the surface it lies on may be from it.
+    const int steps = int(std::ceil(std::min(4.0 * (image.width + image.height), std::max(std::abs(xb - xa), std::abs(yb - ya))))) + 1;
+    const double tol = 0.02 * length(e.b - e.a) + 1e-3 * length(e.a - cam.ray(0, 0).origin);
+    for (int k = 0; k <= steps; ++k) {
+      const double t = double(k) / double(steps);
+      plot(image, bvh, cam, xa + (xb - xa) * t, ya + (yb - ya) * t, e.a + (e.b - e.a) * t, tol, e.colour);
+    }
+  }
+}
+
 }  // namespace penumbra

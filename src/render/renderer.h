@@ -2,6 +2,8 @@
 // linear interpolation of vertex radiosity. Output is radiance L = B / pi.
 #pragma once
 
+#include <span>
+
 #include <cstdint>
 #include <functional>
 
@@ -20,6 +22,18 @@ struct RenderOptions {
 
 Image render_mesh(const Mesh& mesh, const Visibility& mesh_bvh, const PinholeCamera& camera,
                   const RenderOptions& options);
+
+/// A segment to draw over an image (render --wireframe), in linear colour.
+struct WireEdge {
+  Vec3 a, b;
+  Rgb colour;
+};
+
+/// Draws the visible parts of `edges` over `image` (rendered from `cam`),
+/// one pixel wide: a pixel along an edge is drawn when the primary ray
+/// through its centre first meets the mesh within a small distance of the
+/// edge, so edges behind a surface stay hidden.
+void draw_wireframe(Image& image, const Visibility& mesh_bvh, const PinholeCamera& cam, std::span<const WireEdge> edges);
 
 /// Jittered stratified sample k of n (n a square) in the unit square.
 void stratified_sample(int k, int side, double jx, double jy, double& u, double& v);
