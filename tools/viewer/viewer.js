@@ -4,6 +4,9 @@
 // view of the whole mesh, and walks with the keys and the mouse.
 import * as THREE from 'three';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
+import { EffectComposer } from 'three/addons/postprocessing/EffectComposer.js';
+import { OutputPass } from 'three/addons/postprocessing/OutputPass.js';
+import { RenderPass } from 'three/addons/postprocessing/RenderPass.js';
 
 const params = new URLSearchParams(window.location.search);
 
@@ -95,7 +98,7 @@ function walker(camera, canvas, speed) {
 async function main() {
   const model = params.get('model');
   if (!model) fail('no model: open index.html?model=PATH.glb');
-  const renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
+  const renderer = new THREE.WebGLRenderer({ antialias: false, preserveDrawingBuffer: true });
   renderer.outputColorSpace = THREE.SRGBColorSpace;  // COLOR_0 is linear; the canvas is sRGB
   renderer.toneMapping = THREE.NoToneMapping;        // the exposure is already in COLOR_0
   renderer.setPixelRatio(window.devicePixelRatio);
@@ -121,17 +124,27 @@ async function main() {
   camera.far = Math.max(camera.far, 10 * (size + camera.position.distanceTo(box.getCenter(new THREE.Vector3()))));
   camera.updateProjectionMatrix();
 
+  // Drawn into a linear half-float target with 4x multisampling, then
+  // encoded as sRGB by the output pass: edges are averaged in linear light,
+  // as penumbra render averages its samples, not in sRGB bytes.
+  const target = new THREE.WebGLRenderTarget(window.innerWidth, window.innerHeight,
+                                             { type: THREE.HalfFloatType, samples: 4 });
+  const composer = new EffectComposer(renderer, target);
+  composer.setPixelRatio(window.devicePixelRatio);
+  composer.addPass(new RenderPass(scene, camera));
+  composer.addPass(new OutputPass());
   const walk = walker(camera, renderer.domElement, 0.2 * size);
   window.addEventListener('resize', () => {
     camera.aspect = window.innerWidth / window.innerHeight;
     camera.updateProjectionMatrix();
     renderer.setSize(window.innerWidth, window.innerHeight);
+    composer.setSize(window.innerWidth, window.innerHeight);
   });
   let last = performance.now();
   renderer.setAnimationLoop((now) => {
     walk(Math.min(0.1, (now - last) / 1000));
     last = now;
-    renderer.render(scene, camera);
+    composer.render();
     if (document.title !== 'ready') document.title = 'ready';
   });
 }
