@@ -259,6 +259,18 @@ Mesh uniform_to_budget(const Context& c, const MeshCommandOptions& options, Mesh
   return mesh;
 }
 
+/// The data-dependent swaps on the final mesh, driven by its exact direct light.
+void swap_for_light(const Context& c, DiscontinuityMesh& dm) {
+  const auto hv = direct_irradiance(c.scene, dm.mesh, c.vis, c.pairs, c.dopt, &c.cache, "direct light (swaps)");
+  std::vector<double> light(hv.size());
+  for (std::size_t v = 0; v < hv.size(); ++v) light[v] = hv[v].mean();
+  std::vector<Frame> frames;
+  for (const ScenePolygon& p : c.scene.polygons) frames.push_back(Frame::from_polygon(p.vertices));
+  const std::size_t swaps =
+      swap_edges_for_light(dm.mesh, light, frames, dm.edges, SceneTolerances::of(c.scene).coincident);
+  log_info("data-dependent swaps: {} edges turned along the light", swaps);
+}
+
 }  // namespace
 
 void build_mesh(const Visibility& vis, const PairTable& pairs, const DirectOptions& dopt,
@@ -289,6 +301,7 @@ void build_mesh(const Visibility& vis, const PairTable& pairs, const DirectOptio
     refine_to_budget(c, boundaries, options, mopt, dm, lit);
   else
     refine_by_threshold(c, boundaries, options, mopt, dm, lit);
+  swap_for_light(c, dm);
   lit.max_edge = mopt.max_edge;
   copy_stats(dm, lit);
   lit.mesh = std::move(dm.mesh);

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "geometry/mesh.h"
+#include "geometry/polygon.h"
 #include "io/image.h"
 #include "meshing/mesher.h"
 #include "radiosity/direct.h"
@@ -134,6 +135,14 @@ void write_lit_mesh(const std::string& path, const LitScene& lit, const LitMeshO
 
 /// Reads a lit mesh written by write_lit_mesh (PLY or glTF, by extension).
 Mesh read_lit_mesh(const std::string& path);
+
+/// Dyn, Levin & Rippa's data-dependent swaps (flips.cpp): interior edges of
+/// each polygon swapped where that lowers the jump of the normal derivative
+/// of the interpolated `light` (one value per vertex), in each polygon's
+/// frame; edges on `constraints` (per polygon, within `tol`) and borders
+/// stay. Vertices are unchanged. Returns the number of swaps.
+std::size_t swap_edges_for_light(Mesh& mesh, const std::vector<double>& light, const std::vector<Frame>& frames,
+                                 const std::vector<std::vector<KindedSegment>>& constraints, double tol);
 
 /// The lit mesh decimated (mesh --simplify TOL): fewer triangles, each
 /// polygon's border and its D0 and D1 lines kept, and the interpolated

@@ -1,0 +1,155 @@
+// Data-dependent triangulation of the lit receivers (Dyn, Levin & Rippa 1990,
+// "Data dependent triangulations for piecewise linear interpolation"): with
+// the vertices fixed, interior edges are swapped where that lowers the jump
+// in the normal derivative of the interpolated direct light (their JND
+// criterion, summed over the quad's five edges), by Lawson's local
+// optimisation. Elements come to run along the penumbra, where the light
+// changes slowly, and across it where it changes fast: the anisotropy a
+// Delaunay triangulation of the same points cannot give. Traced shadow
+// boundaries and polygon borders are never swapped.
+#include "pipeline/mesh_stage.h"
+
+#include <cmath>
+#include <map>
+#include <set>
+
+#include "geometry/polygon.h"
+
+namespace penumbra {
+namespace {
+
+using Edge = std::pair<int, int>;
+Edge key(int a, int b) { return {std::min(a, b), std::max(a, b)}; }
+
+/// The triangles on each side of every edge (-1: none).
+std::map<Edge, std::array<int, 2>> edge_triangles(const Mesh& m) {
+  std::map<Edge, std::array<int, 2>> out;
+  for (std::size_t t = 0; t < m.triangle_count(); ++t)
+    for (int k = 0; k < 3; ++k) {
+      auto [it, fresh] = out.try_emplace(key(m.triangles[t][std::size_t(k)], m.triangles[t][std::size_t((k + 1) % 3)]),
+                                         std::array<int, 2>{int(t), -1});
+      if (!fresh) it->second[1] = int(t);
+    }
+  return out;
+}
+
+struct Flipper {
+  Mesh& m;
+  const std::vector<double>& f;  // the light at each vertex
+  const std::vector<Frame>& frames;
+  std::map<Edge, std::array<int, 2>> sides;
+  std::set<Edge> locked;
+
+  Vec2 at(int v) const { return frames[std::size_t(m.vertex_polygon[std::size_t(v)])].to_local(m.positions[std::size_t(v)]); }
+
+  /// The gradient of the linear interpolant on triangle (a, b, c); false when degenerate.
+  bool gradient(int a, int b, int c, Vec2& g) const {
+    const Vec2 pa = at(a), e1 = at(b) - pa, e2 = at(c) - pa;
+    const double det = e1.x * e2.y - e1.y * e2.x;
+    if (!(std::abs(det) > 0)) return false;
+    const double d1 = f[std::size_t(b)] - f[std::size_t(a)], d2 = f[std::size_t(c)] - f[std::size_t(a)];
+    g = {(d1 * e2.y - d2 * e1.y) / det, (d2 * e1.x - d1 * e2.x) / det};
+    return true;
+  }
+
+  /// JND of edge (a, b) between triangles with third vertices c and d:
+  /// |(grad1 - grad2) . normal| x length.
+  double jnd(int a, int b, int c, int d) const {
+    Vec2 g1, g2;
+    if (!gradient(a, b, c, g1) || !gradient(a, b, d, g2)) return HUGE_VAL;
+    const Vec2 e = at(b) - at(a);
+    const Vec2 n{-e.y, e.x};  // |n| = |e|: the length is in it
+    return std::abs((g1.x - g2.x) * n.x + (g1.y - g2.y) * n.y);
+  }
+
+  int third(int t, int a, int b) const {
+    for (int v : m.triangles[std::size_t(t)])
+      if (v != a && v != b) return v;
+    return -1;
+  }
+
+  /// The cost of an edge of the quad (a, b, c, d) as it would be: its
+  /// neighbour across it is outside the quad, its other side is `inside`.
+  double outer(int a, int b, int inside, int quad_t0, int quad_t1) const {
+    const auto it = sides.find(key(a, b));
+    if (it == sides.end()) return 0;
+    const int other = it->second[0] == quad_t0 || it->second[0] == quad_t1 ? it->second[1] : it->second[0];
+    if (other < 0) return 0;  // a border: nothing to jump to
+    return jnd(a, b, inside, third(other, a, b));
+  }
+
+  bool try_flip(const Edge& e);
+};
+
+/// Whether (p, q) separates r and s strictly (the quad r, p, s, q is convex
+/// at the new diagonal) with both new triangles well shaped.
+bool flippable(const Vec2& p, const Vec2& q, const Vec2& r, const Vec2& s) {
+  const auto cross2 = [](const Vec2& a, const Vec2& b, const Vec2& c) {
+    return (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x);
+  };
+  // r s must cross p q, and the new triangles (r, s, p), (s, r, q) keep an
+  // angle of 1e-3 rad (about 0.06 degrees) at least: no slivers.
+  const double a1 = cross2(r, s, p), a2 = cross2(r, s, q), b1 = cross2(p, q, r), b2 = cross2(p, q, s);
+  if (!((a1 > 0) != (a2 > 0) && (b1 > 0) != (b2 > 0))) return false;
+  const double rs = length(s - r);
+  return std::abs(a1) > 1e-3 * rs * std::max(length(p - r), length(p - s)) &&
+         std::abs(a2) > 1e-3 * rs * std::max(length(q - r), length(q - s));
+}
+
+bool Flipper::try_flip(const Edge& e) {
+  const auto it = sides.find(e);
+  if (it == sides.end() || it->second[1] < 0 || locked.count(e)) return false;
+  const int t0 = it->second[0], t1 = it->second[1];
+  if (m.triangle_polygon[std::size_t(t0)] != m.triangle_polygon[std::size_t(t1)]) return false;
+  const int p = e.first, q = e.second, r = third(t0, p, q), s = third(t1, p, q);
+  if (r < 0 || s < 0 || r == s || sides.count(key(r, s)) || !flippable(at(p), at(q), at(r), at(s))) return false;
+  const double before = jnd(p, q, r, s) + outer(p, r, q, t0, t1) + outer(r, q, p, t0, t1) + outer(q, s, p, t0, t1) +
+                        outer(s, p, q, t0, t1);
+  const double after = jnd(r, s, p, q) + outer(p, r, s, t0, t1) + outer(r, q, s, t0, t1) + outer(q, s, r, t0, t1) +
+                       outer(s, p, r, t0, t1);
+  if (!(after < (1 - 1e-9) * before)) return false;
+  // Keep each triangle counter-clockwise about its polygon's normal: the new
+  // ones take the orientation of the old (r on t0's side).
+  const auto& old0 = m.triangles[std::size_t(t0)];
+  const bool pq_in_order = (old0[0] == p && old0[1] == q) || (old0[1] == p && old0[2] == q) || (old0[2] == p && old0[0] == q);
+  const int a = pq_in_order ? p : q, b = pq_in_order ? q : p;  // t0 = (a, b, r) counter-clockwise
+  m.triangles[std::size_t(t0)] = {a, s, r};
+  m.triangles[std::size_t(t1)] = {b, r, s};
+  sides.erase(it);
+  sides[key(r, s)] = {t0, t1};
+  for (auto [u, v, from, to] : {std::array<int, 4>{a, s, t1, t0}, std::array<int, 4>{b, r, t0, t1}}) {
+    auto& side = sides[key(u, v)];
+    for (int& t : side)
+      if (t == from) t = to;
+  }
+  return true;
+}
+
+}  // namespace
+
+std::size_t swap_edges_for_light(Mesh& mesh, const std::vector<double>& light, const std::vector<Frame>& frames,
+                                 const std::vector<std::vector<KindedSegment>>& constraints, double tol) {
+  Flipper fl{mesh, light, frames, edge_triangles(mesh), {}};
+  for (const auto& [e, tris] : fl.sides) {
+    const int p = mesh.vertex_polygon[std::size_t(e.first)];
+    if (std::size_t(p) >= constraints.size()) continue;
+    for (const KindedSegment& s : constraints[std::size_t(p)])
+      if (segment_distance(s.a, s.b, mesh.positions[std::size_t(e.first)]) <= tol &&
+          segment_distance(s.a, s.b, mesh.positions[std::size_t(e.second)]) <= tol) {
+        fl.locked.insert(e);
+        break;
+      }
+  }
+  std::size_t flips = 0;
+  for (int pass = 0; pass < 16; ++pass) {  // Lawson's sweeps; each lowers the total, so they end
+    std::vector<Edge> edges;
+    for (const auto& [e, tris] : fl.sides) edges.push_back(e);
+    std::size_t now = 0;
+    for (const Edge& e : edges) now += fl.try_flip(e);
+    flips += now;
+    if (now == 0) break;
+  }
+  return flips;
+}
+
+}  // namespace penumbra
