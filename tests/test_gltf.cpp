@@ -151,6 +151,29 @@ TEST(Gltf, CameraLooksWhereTheSceneCameraLooks) {
   EXPECT_GT(up.y, 0.5) << "the scene's +Z up is glTF's +Y";
 }
 
+TEST(Gltf, ShadowBoundariesAreLinesOfASecondScene) {
+  TempDir dir;
+  GltfWriteOptions o;
+  o.edges = {{Vec3{0, 0, 0}, Vec3{1, 0, 0}}, {Vec3{1, 0, 0}, Vec3{1, 0.3, 1}}};
+  o.edge_kinds = {0, 2};
+  write_gltf(dir.file("lit.glb"), two_squares(), {}, o);
+  const Decoded d = decode_glb(test::slurp(dir.file("lit.glb")));
+  EXPECT_EQ(d.doc["scene"], 0) << "viewers show the lit mesh";
+  ASSERT_EQ(d.doc["scenes"].size(), 2u);
+  const json& node = d.doc["nodes"][d.doc["scenes"][1]["nodes"][0].get<std::size_t>()];
+  const json& prim = d.doc["meshes"][node["mesh"].get<std::size_t>()]["primitives"][0];
+  EXPECT_EQ(prim["mode"], 1) << "lines";
+  const std::vector<float> p = d.floats(prim["attributes"]["POSITION"]), kind = d.floats(prim["attributes"]["_KIND"]);
+  const auto t = node["translation"].get<std::array<double, 3>>();
+  ASSERT_EQ(kind, (std::vector<float>{0, 0, 2, 2}));
+  for (std::size_t e = 0; e < 2; ++e)
+    for (std::size_t end = 0; end < 2; ++end)
+      for (int a = 0; a < 3; ++a)
+        EXPECT_NEAR(double(p[6 * e + 3 * end + std::size_t(a)]) + t[std::size_t(a)], o.edges[e][end][a], 1e-6);
+  EXPECT_EQ(read_gltf(dir.file("lit.glb")).triangle_count(), two_squares().triangle_count())
+      << "reading takes the default scene only";
+}
+
 TEST(Gltf, FarFromTheOriginKeepsPrecision) {
   TempDir dir;
   const Mesh m = two_squares({1e7, -3e7, 2e7});

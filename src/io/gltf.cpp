@@ -78,18 +78,46 @@ std::vector<float> floats(std::size_t n, const auto& value_of) {
 
 /// POSITION relative to `origin`, with the min and max glTF requires (taken
 /// from the floats as written, so they match the data exactly).
-int add_positions(Buffer& buf, const Mesh& mesh, const GltfWriteOptions& o, const Vec3& origin) {
-  const std::vector<float> p =
-      floats(mesh.vertex_count(), [&](std::size_t v) { return to_gltf(mesh.positions[v], o) - origin; });
+int position_accessor(Buffer& buf, const std::vector<float>& p) {
   std::array<float, 3> lo{p[0], p[1], p[2]}, hi = lo;
   for (std::size_t i = 0; i < p.size(); ++i) {
     lo[i % 3] = std::min(lo[i % 3], p[i]);
     hi[i % 3] = std::max(hi[i % 3], p[i]);
   }
-  const int a = buf.accessor(p.data(), mesh.vertex_count(), kFloat, "VEC3", kArrayBuffer);
+  const int a = buf.accessor(p.data(), p.size() / 3, kFloat, "VEC3", kArrayBuffer);
   buf.accessors[a]["min"] = lo;
   buf.accessors[a]["max"] = hi;
   return a;
+}
+
+int add_positions(Buffer& buf, const Mesh& mesh, const GltfWriteOptions& o, const Vec3& origin) {
+  return position_accessor(
+      buf, floats(mesh.vertex_count(), [&](std::size_t v) { return to_gltf(mesh.positions[v], o) - origin; }));
+}
+
+/// The shadow boundaries as lines coloured by kind (D0 red, D1 blue, D2
+/// green, `_KIND` 0, 1, 2) on a node of a second scene: viewers show the
+/// default scene, the lit mesh, and a user may switch to this one.
+void add_boundaries(json& j, Buffer& buf, const GltfWriteOptions& o, const Vec3& origin) {
+  if (o.edges.empty()) return;
+  const Rgb colours[3] = {Rgb(1, 0.1f, 0.1f), Rgb(0.2f, 0.4f, 1), Rgb(0.1f, 0.9f, 0.1f)};
+  std::vector<float> p, colour, kind;
+  for (std::size_t e = 0; e < o.edges.size(); ++e)
+    for (const Vec3& end : o.edges[e]) {
+      const Vec3 q = to_gltf(end, o) - origin;
+      const int k = std::min<int>(e < o.edge_kinds.size() ? o.edge_kinds[e] : 2, 2);
+      p.insert(p.end(), {float(q.x), float(q.y), float(q.z)});
+      colour.insert(colour.end(), {colours[k].r, colours[k].g, colours[k].b});
+      kind.push_back(float(k));
+    }
+  const std::size_t n = kind.size();
+  json attributes = {{"POSITION", position_accessor(buf, p)},
+                     {"COLOR_0", buf.accessor(colour.data(), n, kFloat, "VEC3", kArrayBuffer)},
+                     {"_KIND", buf.accessor(kind.data(), n, kFloat, "SCALAR", kArrayBuffer)}};
+  j["meshes"].push_back({{"name", "shadow boundaries"},
+                         {"primitives", {{{"attributes", attributes}, {"mode", 1}, {"material", 0}}}}});
+  j["nodes"].push_back({{"name", "shadow boundaries"}, {"mesh", 1}, {"translation", {origin.x, origin.y, origin.z}}});
+  j["scenes"].push_back({{"name", "shadow boundaries: D0 red, D1 blue, D2 green"}, {"nodes", {j["nodes"].size() - 1}}});
 }
 
 json attributes(Buffer& buf, const Mesh& mesh, std::span<const int> obj_face, const GltfWriteOptions& o,
@@ -168,7 +196,8 @@ json document(Buffer& buf, const Mesh& mesh, std::span<const int> obj_face, cons
                             {"scene_up_axis", o.z_up ? "+Z" : "+Y"},
                             {"COLOR_0", "clamp(exposure * radiance, 0, 1), linear"},
                             {"_RADIOSITY", "radiosity B = pi * radiance, W/m^2"},
-                            {"_POLYGON", "0-based OBJ face"}}}};
+                            {"_POLYGON", "0-based OBJ face"},
+                            {"_KIND", "scene 1, shadow boundaries: 0 D0, 1 D1, 2 D2"}}}};
   j["extensionsUsed"] = {"KHR_materials_unlit"};
   j["materials"] = json::array({{{"name", "radiosity (unlit)"},
                                  {"pbrMetallicRoughness",
@@ -181,8 +210,9 @@ json document(Buffer& buf, const Mesh& mesh, std::span<const int> obj_face, cons
     j["cameras"] = json::array({cam});
     j["nodes"].push_back(node);
   }
-  j["scenes"] = json::array({{{"nodes", o.camera ? json{0, 1} : json{0}}}});
+  j["scenes"] = json::array({{{"name", "lit mesh"}, {"nodes", o.camera ? json{0, 1} : json{0}}}});
   j["scene"] = 0;
+  add_boundaries(j, buf, o, origin);
   buf.bytes.resize((buf.bytes.size() + 3) / 4 * 4, '\0');
   j["bufferViews"] = buf.views;
   j["accessors"] = buf.accessors;

@@ -2,7 +2,10 @@
 // embedded); the layout is in README.md, section 'File formats'.
 #pragma once
 
+#include <array>
+#include <cstdint>
 #include <optional>
+#include <vector>
 #include <span>
 #include <string>
 
@@ -29,6 +32,10 @@ struct GltfWriteOptions {
   /// The scene's up axis is +Z (as Blender's): rotated to glTF's +Y.
   bool z_up = false;
   std::optional<GltfView> camera;
+  /// The traced shadow boundaries (scene coordinates) and their kinds (0 D0,
+  /// 1 D1, 2 D2): written as lines in a second scene. May be empty.
+  std::vector<std::array<Vec3, 2>> edges;
+  std::vector<std::uint8_t> edge_kinds;
   std::string version;  // Penumbra's, recorded in asset.generator and asset.extras
 };
 

@@ -90,6 +90,10 @@ void write_lit_mesh(const std::string& path, const LitScene& lit, const LitMeshO
   if (out.camera)
     o.camera = GltfView{out.camera->eye, out.camera->look_at, out.camera->up, out.camera->fov_y_deg,
                         double(out.camera->width) / double(out.camera->height)};
+  for (std::size_t p = 0; p < lit.boundary_edges.size(); ++p) {
+    o.edges.insert(o.edges.end(), lit.boundary_edges[p].begin(), lit.boundary_edges[p].end());
+    o.edge_kinds.insert(o.edge_kinds.end(), lit.boundary_edge_kinds[p].begin(), lit.boundary_edge_kinds[p].end());
+  }
   o.version = PENUMBRA_VERSION;
   write_gltf(path, lit.mesh, faces, o);
 }
