@@ -13,6 +13,7 @@
 #include <map>
 #include <set>
 
+#include "geometry/box_tree.h"
 #include "geometry/polygon.h"
 
 namespace penumbra {
@@ -125,21 +126,44 @@ bool Flipper::try_flip(const Edge& e) {
   return true;
 }
 
+/// Locks every edge lying on a constraint of its polygon: both ends within
+/// `tol` of one segment, the segments found through a box tree per polygon
+/// (a floor holds thousands of them; a scan per edge was quadratic).
+void lock_constrained(Flipper& fl, const std::vector<std::vector<KindedSegment>>& constraints, double tol) {
+  std::vector<BoxTree> trees;
+  for (const auto& segments : constraints) {
+    std::vector<Bounds3> boxes;
+    for (const KindedSegment& s : segments) {
+      Bounds3 b;
+      b.extend(s.a);
+      b.extend(s.b);
+      boxes.push_back(b);
+    }
+    trees.emplace_back(boxes);
+  }
+  for (const auto& [e, tris] : fl.sides) {
+    const std::size_t p = std::size_t(fl.m.vertex_polygon[std::size_t(e.first)]);
+    if (tris[1] < 0 || p >= constraints.size()) continue;  // a border never turns anyway
+    const Vec3 &a = fl.m.positions[std::size_t(e.first)], &b = fl.m.positions[std::size_t(e.second)];
+    Bounds3 box;
+    box.extend(a);
+    box.extend(b);
+    trees[p].query([&](const Bounds3& bb) { return bb.overlaps(box, tol); },
+                   [&](int i) {
+                     const KindedSegment& s = constraints[p][std::size_t(i)];
+                     if (segment_distance(s.a, s.b, a) > tol || segment_distance(s.a, s.b, b) > tol) return true;
+                     fl.locked.insert(e);
+                     return false;
+                   });
+  }
+}
+
 }  // namespace
 
 std::size_t swap_edges_for_light(Mesh& mesh, const std::vector<double>& light, const std::vector<Frame>& frames,
                                  const std::vector<std::vector<KindedSegment>>& constraints, double tol) {
   Flipper fl{mesh, light, frames, edge_triangles(mesh), {}};
-  for (const auto& [e, tris] : fl.sides) {
-    const int p = mesh.vertex_polygon[std::size_t(e.first)];
-    if (std::size_t(p) >= constraints.size()) continue;
-    for (const KindedSegment& s : constraints[std::size_t(p)])
-      if (segment_distance(s.a, s.b, mesh.positions[std::size_t(e.first)]) <= tol &&
-          segment_distance(s.a, s.b, mesh.positions[std::size_t(e.second)]) <= tol) {
-        fl.locked.insert(e);
-        break;
-      }
-  }
+  lock_constrained(fl, constraints, tol);
   std::size_t flips = 0;
   for (int pass = 0; pass < 16; ++pass) {  // Lawson's sweeps; each lowers the total, so they end
     std::vector<Edge> edges;
