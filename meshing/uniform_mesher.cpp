@@ -1,6 +1,7 @@
 // Meshing every polygon to a size bound, conforming across shared edges;
 // with no constraints this is the uniform mesher.
 #include <algorithm>
+#include <new>
 #include <set>
 
 #include <tbb/parallel_for.h>
@@ -43,6 +44,8 @@ PolygonCdtOutput mesh_one(const Scene& scene, const ConformingBoundary& cb, int 
   in.snap_tolerance = conforming_tolerance(scene);
   try {
     return triangulate_constrained(in);
+  } catch (const std::bad_alloc&) {
+    throw;  // not this polygon's fault: the CLI says what to do
   } catch (const std::exception& e) {
     const auto& poly = scene.polygons[std::size_t(p)];
     throw RunError(fmt::format("meshing failed on polygon {} (OBJ face {}, line {}): {}; "

@@ -329,6 +329,21 @@ TEST(Cli, AWalkthroughRendersEveryFrameInOneRun) {
   EXPECT_FALSE(std::filesystem::exists(dir.file("g.0000.png"))) << "a refused walkthrough writes no frame";
 }
 
+// Running out of memory says so and what to do, not "std::bad_alloc" (nor
+// blames a polygon): a 300 MB address space and an edge of 2 mm on the Cornell box.
+TEST(Cli, OutOfMemoryIsSaidPlainly) {
+  TempDir dir;
+  const std::string cmd = "ulimit -v 300000; '" + std::string(PENUMBRA_EXE) + "' mesh '" +
+                          test::source_path("scenes/cornell_box.obj") + "' -o '" + dir.file("o.ply") +
+                          "' --quiet --max-edge 2 2>'" + dir.file("err.txt") + "'";
+  const int status = std::system(("sh -c \"" + cmd + "\"").c_str());
+  const std::string err = test::slurp(dir.file("err.txt"));
+  EXPECT_EQ(WIFEXITED(status) ? WEXITSTATUS(status) : -1, 1) << err;
+  EXPECT_NE(err.find("penumbra: out of memory"), std::string::npos) << err;
+  EXPECT_NE(err.find("--max-edge"), std::string::npos) << err;
+  EXPECT_FALSE(std::filesystem::exists(dir.file("o.ply")));
+}
+
 TEST(Cli, MissingSceneNamesTheFile) {
   TempDir dir;
   const RunResult r = test::run_penumbra("mesh '" + dir.file("absent.obj") + "' -o '" + dir.file("x.ply") + "'", dir);

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <new>
 
 #include <tbb/global_control.h>
 
@@ -616,6 +617,11 @@ int main(int argc, char** argv) {
     return penumbra::run(argc, argv);
   } catch (const penumbra::InputError& e) {
     std::fprintf(stderr, "penumbra: %s\n", e.what());
+    return 1;
+  } catch (const std::bad_alloc&) {
+    std::fprintf(stderr,
+                 "penumbra: out of memory: the run needs more than this machine can give; a coarser mesh "
+                 "(a larger --max-edge, or --vertices N) needs less\n");
     return 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "penumbra: %s\n", e.what());
