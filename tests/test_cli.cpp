@@ -282,7 +282,8 @@ TEST(Cli, ReRenderingTheLitMeshGivesThePngOfTheFullPipeline) {
   for (std::size_t i = 0; i < a.pixels.size(); ++i)
     ASSERT_TRUE(a.pixels[i] == b.pixels[i]) << "pixel " << i;
   const std::string png = test::slurp(dir.file("b.png")), exr = test::slurp(dir.file("b.exr"));
-  for (const char* key : {"Software", "penumbra:camera", "penumbra:samples_per_pixel", "penumbra:exposure"})
+  for (const char* key : {"Software", "penumbra:camera", "penumbra:camera_units", "penumbra:samples_per_pixel",
+                          "penumbra:exposure"})
     EXPECT_NE(png.find(std::string("tEXt") + key), std::string::npos) << key;
   for (const char* key : {"penumbra:camera", "penumbra:display_exposure", "penumbra:pixels"})
     EXPECT_NE(exr.find(key), std::string::npos) << key;

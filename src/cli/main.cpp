@@ -189,6 +189,7 @@ void describe(Image& img, const std::string& input, const CameraSpec& cam, int s
       {"penumbra:input", input},
       {"penumbra:camera", fmt::format(R"({{"eye": {}, "look_at": {}, "up": {}, "fov_y_deg": {}, "width": {}, "height": {}}})",
                                       vec(cam.eye), vec(cam.look_at), vec(cam.up), cam.fov_y_deg, cam.width, cam.height)},
+      {"penumbra:camera_units", "those of the input's coordinates (an OBJ's or PLY's own; a Penumbra glTF's scene unit)"},
       {"penumbra:samples_per_pixel", std::to_string(spp)},
       {"penumbra:pixels", "linear radiance L = B / pi (W/m^2/sr) in the EXR; sRGB of clamp(exposure * L) in the PNG"}};
 }
