@@ -43,7 +43,7 @@ TEST(Wireframe, EdgesBehindASurfaceStayHidden) {
   spec.fov_y_deg = 45;
   spec.width = spec.height = 200;
   Image img(200, 200);
-  overlay_wireframe(img, m, spec, wire_edges(m, nullptr, 1.0));
+  overlay_wireframe(img, *build_mesh_visibility(m), spec, wire_edges(m, nullptr));
   const PinholeCamera cam(spec, 200, 200);
   double x0, y0, x1, y1;
   ASSERT_TRUE(cam.project({-0.8, 0.8, 1}, x0, y0) && cam.project({0.8, -0.8, 1}, x1, y1));

@@ -134,7 +134,8 @@ bool is_lit_mesh(const std::string& path) {
   return has_extension(path, ".ply") || has_extension(path, ".glb") || has_extension(path, ".gltf");
 }
 
-/// Every input is checked before any work: a regular file, within the size cap.
+/// An input is a regular file within the size cap (check_files asks it of
+/// every input before any work).
 void require_readable(const std::string& path) {
   if (const std::string why = input_problem(path); !why.empty()) throw InputError(path, 0, why);
 }
@@ -230,7 +231,6 @@ void write_images(const std::string& out, const RenderCli& r, Image img, const s
 
 int cmd_reference(const std::string& input, const std::string& out, const RenderCli& r,
                   PathTracerOptions pt) {
-  require_readable(input);
   const std::vector<CameraSpec> cams = resolve_cameras(input, r.cameras, r.width, r.height);
   const Scene scene = load_obj(input);
   const auto bvh = build_scene_visibility(scene);
@@ -279,8 +279,6 @@ struct ErrorCli {
 };
 
 int cmd_error(const std::string& scene_path, const std::string& lit_path, const ErrorCli& e) {
-  require_readable(scene_path);
-  require_readable(lit_path);
   const Scene scene = load_obj(scene_path);
   const Mesh lit = read_ply(lit_path);
   const Evaluation ev = evaluate_lit_mesh(scene, lit, lit_path, e.opt);
@@ -306,7 +304,6 @@ struct Cli {
 
 int cmd_mesh(Cli& c) {
   Timer total;
-  require_readable(c.input);
   LitMeshOutput out = c.lit;
   if (lit_mesh_format(c.output) != LitMeshFormat::ply) out.camera = find_camera(c.input, c.lit_camera);
   LitScene lit = run_mesh_stage(c.input, finish(c.mesh));
@@ -329,11 +326,15 @@ int cmd_mesh(Cli& c) {
 /// `lit` (when the scene was solved in this run) gives --wireframe the shadow boundaries.
 void render_frames(const Cli& c, const Mesh& mesh, const std::vector<CameraSpec>& cams, double& render_s,
                    const LitScene* lit = nullptr) {
+  Timer bvh_time;
+  const auto bvh = build_mesh_visibility(mesh);  // once for every frame
+  render_s += bvh_time.seconds();
+  const std::vector<WireEdge> wires = c.render.wireframe ? wire_edges(mesh, lit) : std::vector<WireEdge>{};
   for (std::size_t k = 0; k < cams.size(); ++k) {
-    double seconds = 0;
-    Image img = render_lit_mesh(mesh, cams[k], c.render.spp, &seconds);
-    if (c.render.wireframe)
-      overlay_wireframe(img, mesh, cams[k], wire_edges(mesh, lit, 1.0 / auto_exposure(img.pixels)));
+    Timer frame;
+    Image img = render_lit_mesh(mesh, *bvh, cams[k], c.render.spp);
+    if (c.render.wireframe) overlay_wireframe(img, *bvh, cams[k], wires);
+    const double seconds = frame.seconds();
     render_s += seconds;
     write_images(c.output, c.render, img, c.input, cams[k], c.render.spp, k, cams.size());
     if (cams.size() > 1) log_info("frame {} of {} in {:.2f} s", k + 1, cams.size(), seconds);
@@ -366,7 +367,6 @@ int render_lit_file(const Cli& c, const std::vector<CameraSpec>& cams) {
 
 int cmd_render(Cli& c) {
   Timer total;
-  require_readable(c.input);
   const std::vector<CameraSpec> cams = resolve_cameras(c.input, c.render.cameras, c.render.width, c.render.height);
   if (is_lit_mesh(c.input)) return render_lit_file(c, cams);
   LitScene lit = run_mesh_stage(c.input, finish(c.mesh));
@@ -504,7 +504,6 @@ CLI::App* add_error_command(CLI::App& app, Cli& c) {
 }
 
 int cmd_svg(Cli& c) {
-  require_readable(c.input);
   MeshCommandOptions o = finish(c.mesh);
   o.solver.bounces = 0;  // the drawing needs the mesh, not the solution
   const LitScene lit = run_mesh_stage(c.input, o);

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include "geometry/polygon.h"
+
 namespace penumbra {
 namespace {
 
@@ -69,6 +71,36 @@ bool segment_meets_box(const Vec3& a, const Vec3& d, const Bounds3& box, double 
     if (t0 > t1) return false;
   }
   return true;
+}
+
+namespace {
+
+std::vector<Bounds3> boxes_of(const std::vector<std::array<Vec3, 2>>& segments) {
+  std::vector<Bounds3> out(segments.size());
+  for (std::size_t i = 0; i < segments.size(); ++i) {
+    out[i].extend(segments[i][0]);
+    out[i].extend(segments[i][1]);
+  }
+  return out;
+}
+
+}  // namespace
+
+SegmentTree::SegmentTree(std::vector<std::array<Vec3, 2>> segments)
+    : segments_(std::move(segments)), tree_(boxes_of(segments_)) {}
+
+bool SegmentTree::holds(const Vec3& a, const Vec3& b, double tol) const {
+  Bounds3 box;
+  box.extend(a);
+  box.extend(b);
+  bool found = false;
+  tree_.query([&](const Bounds3& bb) { return bb.overlaps(box, tol); },
+              [&](int i) {
+                const auto& s = segments_[std::size_t(i)];
+                found = segment_distance(s[0], s[1], a) <= tol && segment_distance(s[0], s[1], b) <= tol;
+                return !found;
+              });
+  return found;
 }
 
 }  // namespace penumbra

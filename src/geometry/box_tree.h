@@ -7,6 +7,7 @@
 // the region cannot meet the box); then no item is missed.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -64,6 +65,20 @@ class BoxTree {
   std::vector<Bounds3> boxes_;
   std::vector<std::uint32_t> items_;
   std::vector<Node> nodes_;
+};
+
+/// Segments in a box tree, asked which of them pass near given points: the
+/// traced shadow boundaries of a polygon, for the passes that must leave
+/// the mesh's edges and vertices on them alone (a floor holds thousands).
+class SegmentTree {
+ public:
+  explicit SegmentTree(std::vector<std::array<Vec3, 2>> segments);
+  /// Whether one segment passes within `tol` of both a and b (a == b: of a).
+  bool holds(const Vec3& a, const Vec3& b, double tol) const;
+
+ private:
+  std::vector<std::array<Vec3, 2>> segments_;
+  BoxTree tree_;
 };
 
 /// Does the segment a + t d, t in [0, 1], meet the box grown by r on every

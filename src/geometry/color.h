@@ -47,6 +47,13 @@ template <class T> constexpr RgbT<T> operator/(const RgbT<T>& a, T s) {
 using Rgb = RgbT<float>;
 using RgbD = RgbT<double>;
 
+/// The display colour (linear) of a discontinuity kind, 0 D0 red, 1 D1
+/// blue, 2 D2 green: as `penumbra svg`, `render --wireframe` and the glTF's
+/// boundary lines draw them. Kinds beyond 2 are drawn as D2.
+constexpr Rgb discontinuity_colour(int kind) {
+  return kind <= 0 ? Rgb(1, 0.1f, 0.1f) : kind == 1 ? Rgb(0.2f, 0.4f, 1) : Rgb(0.1f, 0.9f, 0.1f);
+}
+
 inline RgbD to_double(const Rgb& c) { return RgbD(c); }
 inline Rgb to_float(const RgbD& c) { return Rgb(c); }
 

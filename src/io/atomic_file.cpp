@@ -16,6 +16,7 @@
 #include <exception>
 #include <filesystem>
 #include <fstream>
+#include <utility>
 #include <vector>
 
 #include "util/error.h"
@@ -103,10 +104,11 @@ class TempFile {
     unregister_temp(slot_);
   }
   const std::string& path() const { return path_; }
-  void release() {
+  void release() { unregister_temp(hand_over()); }
+  /// Gives up the file and its signal slot to a new owner; returns the slot.
+  int hand_over() {
     path_.clear();
-    unregister_temp(slot_);
-    slot_ = -1;
+    return std::exchange(slot_, -1);
   }
 
  private:
@@ -192,8 +194,8 @@ void write_atomically(const std::string& path, const std::function<void(const st
   }
   fsync_file(path, tmp.path());
   if (g_open_group) {  // the group renames it at commit, or removes it
-    g_open_group->staged_.push_back({tmp.path(), path, register_temp(tmp.path())});
-    tmp.release();
+    const std::string staged = tmp.path();
+    g_open_group->staged_.push_back({staged, path, tmp.hand_over()});
     return;
   }
   if (::rename(tmp.path().c_str(), path.c_str()) != 0)

@@ -35,14 +35,16 @@ constexpr std::size_t kFloat = 5126, kUnsignedInt = 5125;
 constexpr int kArrayBuffer = 34962, kElementArrayBuffer = 34963;
 constexpr std::uint32_t kMagic = 0x46546C67, kJsonChunk = 0x4E4F534A, kBinChunk = 0x004E4942;
 
+constexpr char kBase64Digits[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+
 bool is_binary(const std::string& path) { return lower_extension(path) == ".glb"; }
 
-/// Scene coordinates to glTF's: a +Z-up scene turned -90 degrees about X
-/// (a rotation, so windings and handedness are kept), then metres.
-Vec3 to_gltf(const Vec3& p, const GltfWriteOptions& o) {
-  const Vec3 q = o.z_up ? Vec3{p.x, p.z, -p.y} : p;
-  return q * o.metres_per_unit;
-}
+/// A +Z-up scene's direction turned -90 degrees about X to glTF's +Y up (a
+/// rotation, so windings and handedness are kept).
+Vec3 turned_y_up(const Vec3& p, bool z_up) { return z_up ? Vec3{p.x, p.z, -p.y} : p; }
+
+/// Scene coordinates to glTF's: turned to +Y up, then metres.
+Vec3 to_gltf(const Vec3& p, const GltfWriteOptions& o) { return turned_y_up(p, o.z_up) * o.metres_per_unit; }
 
 Vec3 from_gltf(const Vec3& q, double metres_per_unit, bool z_up) {
   const Vec3 p = q / metres_per_unit;
@@ -100,14 +102,14 @@ int add_positions(Buffer& buf, const Mesh& mesh, const GltfWriteOptions& o, cons
 /// default scene, the lit mesh, and a user may switch to this one.
 void add_boundaries(json& j, Buffer& buf, const GltfWriteOptions& o, const Vec3& origin) {
   if (o.edges.empty()) return;
-  const Rgb colours[3] = {Rgb(1, 0.1f, 0.1f), Rgb(0.2f, 0.4f, 1), Rgb(0.1f, 0.9f, 0.1f)};
   std::vector<float> p, colour, kind;
   for (std::size_t e = 0; e < o.edges.size(); ++e)
     for (const Vec3& end : o.edges[e]) {
       const Vec3 q = to_gltf(end, o) - origin;
       const int k = std::min<int>(e < o.edge_kinds.size() ? o.edge_kinds[e] : 2, 2);
       p.insert(p.end(), {float(q.x), float(q.y), float(q.z)});
-      colour.insert(colour.end(), {colours[k].r, colours[k].g, colours[k].b});
+      const Rgb c = discontinuity_colour(k);
+      colour.insert(colour.end(), {c.r, c.g, c.b});
       kind.push_back(float(k));
     }
   const std::size_t n = kind.size();
@@ -167,8 +169,7 @@ std::array<double, 4> quaternion(const Vec3& x, const Vec3& y, const Vec3& z) {
 std::pair<json, json> camera(const GltfView& view, const GltfWriteOptions& o, double size) {
   const Vec3 eye = to_gltf(view.eye, o);
   const Vec3 back = normalize(eye - to_gltf(view.look_at, o));
-  const Vec3 up_hint = o.z_up ? Vec3{view.up.x, view.up.z, -view.up.y} : view.up;
-  const Vec3 right = normalize(cross(up_hint, back));
+  const Vec3 right = normalize(cross(turned_y_up(view.up, o.z_up), back));
   const double reach = length(eye) + size;  // covers the scene from the eye, wherever the eye is
   json cam = {{"type", "perspective"},
               {"perspective",
@@ -220,7 +221,7 @@ json document(Buffer& buf, const Mesh& mesh, std::span<const int> obj_face, cons
 }
 
 std::string base64(const std::string& in) {
-  static constexpr char digits[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  const char* digits = kBase64Digits;
   std::string out;
   out.reserve((in.size() + 2) / 3 * 4);
   for (std::size_t i = 0; i < in.size(); i += 3) {
@@ -289,9 +290,9 @@ std::string unbase64(const Source& src, std::string_view in) {
   int bits = 0;
   for (char c : in) {
     if (c == '=') break;
-    const char* at = std::strchr("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/", c);
+    const char* at = std::strchr(kBase64Digits, c);
     if (c == '\0' || !at) src.fail("buffer 0: its data URI is not base64");
-    acc = (acc << 6) | std::uint32_t(at - "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/");
+    acc = (acc << 6) | std::uint32_t(at - kBase64Digits);
     if ((bits += 6) >= 8) out += char((acc >> (bits -= 8)) & 0xFF);
   }
   return out;
@@ -442,8 +443,9 @@ void append_primitive(const Source& src, const json& prim, const Matrix& m, cons
     if (src.doc.at("accessors").at(whole(src, prim["indices"], "indices")).at("componentType") == kFloat)
       src.fail("indices stored as floats");
     idx = read_accessor(src, prim["indices"], 1);
+  } else {
+    for (std::size_t v = 0; v < n; ++v) idx.push_back(double(v));
   }
-  else for (std::size_t v = 0; v < n; ++v) idx.push_back(double(v));
   for (std::size_t t = 0; t + 2 < idx.size(); t += 3) {
     std::array<int, 3> tri{};
     for (int k = 0; k < 3; ++k) {
@@ -512,12 +514,12 @@ Mesh read_gltf(const std::string& path) {
   } catch (const json::exception& e) {
     throw InputError(path, 0, std::string("a glTF field is missing or of the wrong type: ") + e.what());
   }
-  const Source src{path, {}, {}};
-  if (mesh.triangle_count() == 0) src.fail("no triangles in its default scene");
+  if (mesh.triangle_count() == 0) throw InputError(path, 0, "no triangles in its default scene");
   for (std::size_t v = 0; v < mesh.vertex_count(); ++v)
     if (!is_finite(mesh.positions[v]) || max_abs_component(mesh.positions[v]) > kMaxCoordinate ||
         !mesh.radiosity[v].finite() || std::min({mesh.radiosity[v].r, mesh.radiosity[v].g, mesh.radiosity[v].b}) < 0)
-      src.fail("vertex " + std::to_string(v) + ": a position beyond 1e12 or a radiosity not finite and non-negative");
+      throw InputError(path, 0,
+                       "vertex " + std::to_string(v) + ": a position beyond 1e12 or a radiosity not finite and non-negative");
   return mesh;
 }
 

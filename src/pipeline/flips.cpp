@@ -127,34 +127,19 @@ bool Flipper::try_flip(const Edge& e) {
 }
 
 /// Locks every edge lying on a constraint of its polygon: both ends within
-/// `tol` of one segment, the segments found through a box tree per polygon
-/// (a floor holds thousands of them; a scan per edge was quadratic).
+/// `tol` of one segment.
 void lock_constrained(Flipper& fl, const std::vector<std::vector<KindedSegment>>& constraints, double tol) {
-  std::vector<BoxTree> trees;
+  std::vector<SegmentTree> trees;
   for (const auto& segments : constraints) {
-    std::vector<Bounds3> boxes;
-    for (const KindedSegment& s : segments) {
-      Bounds3 b;
-      b.extend(s.a);
-      b.extend(s.b);
-      boxes.push_back(b);
-    }
-    trees.emplace_back(boxes);
+    std::vector<std::array<Vec3, 2>> ends;
+    for (const KindedSegment& s : segments) ends.push_back({s.a, s.b});
+    trees.emplace_back(std::move(ends));
   }
   for (const auto& [e, tris] : fl.sides) {
     const std::size_t p = std::size_t(fl.m.vertex_polygon[std::size_t(e.first)]);
-    if (tris[1] < 0 || p >= constraints.size()) continue;  // a border never turns anyway
-    const Vec3 &a = fl.m.positions[std::size_t(e.first)], &b = fl.m.positions[std::size_t(e.second)];
-    Bounds3 box;
-    box.extend(a);
-    box.extend(b);
-    trees[p].query([&](const Bounds3& bb) { return bb.overlaps(box, tol); },
-                   [&](int i) {
-                     const KindedSegment& s = constraints[p][std::size_t(i)];
-                     if (segment_distance(s.a, s.b, a) > tol || segment_distance(s.a, s.b, b) > tol) return true;
-                     fl.locked.insert(e);
-                     return false;
-                   });
+    if (tris[1] < 0 || p >= trees.size()) continue;  // a border never turns anyway
+    if (trees[p].holds(fl.m.positions[std::size_t(e.first)], fl.m.positions[std::size_t(e.second)], tol))
+      fl.locked.insert(e);
   }
 }
 

@@ -61,12 +61,6 @@ LitMeshFormat lit_mesh_format(const std::string& path) {
   throw InputError(path, 0, "a lit mesh is written as .ply, .glb or .gltf, not '" + ext + "'");
 }
 
-void check_lit_mesh_output(const LitMeshOutput& out) {
-  if (!out.unit.empty()) unit_named(out.unit);
-  if (!out.up.empty() && out.up != "y" && out.up != "z")
-    throw InputError("--up", 0, "'" + out.up + "' is not y or z");
-}
-
 double lit_mesh_exposure(const Mesh& mesh) {
   std::vector<Rgb> radiance;
   radiance.reserve(mesh.radiosity.size());

@@ -259,9 +259,10 @@ Mesh uniform_to_budget(const Context& c, const MeshCommandOptions& options, Mesh
   return mesh;
 }
 
-/// The data-dependent swaps on the final mesh, driven by its exact direct light.
-void swap_for_light(const Context& c, DiscontinuityMesh& dm) {
-  const auto hv = direct_irradiance(c.scene, dm.mesh, c.vis, c.pairs, c.dopt, &c.cache, "direct light (swaps)");
+/// The data-dependent swaps on the final mesh, driven by its exact direct
+/// light, which is returned (the swaps move no vertex).
+std::vector<RgbD> swap_for_light(const Context& c, DiscontinuityMesh& dm) {
+  std::vector<RgbD> hv = direct_irradiance(c.scene, dm.mesh, c.vis, c.pairs, c.dopt, &c.cache, "direct light (final mesh)");
   std::vector<double> light(hv.size());
   for (std::size_t v = 0; v < hv.size(); ++v) light[v] = hv[v].mean();
   std::vector<Frame> frames;
@@ -269,12 +270,13 @@ void swap_for_light(const Context& c, DiscontinuityMesh& dm) {
   const std::size_t swaps =
       swap_edges_for_light(dm.mesh, light, frames, dm.edges, SceneTolerances::of(c.scene).coincident);
   log_info("data-dependent swaps: {} edges turned along the light", swaps);
+  return hv;
 }
 
 }  // namespace
 
-void build_mesh(const Visibility& vis, const PairTable& pairs, const DirectOptions& dopt,
-                const MeshCommandOptions& options, DirectCache& cache, LitScene& lit) {
+std::vector<RgbD> build_mesh(const Visibility& vis, const PairTable& pairs, const DirectOptions& dopt,
+                             const MeshCommandOptions& options, DirectCache& cache, LitScene& lit) {
   const Scene& s = lit.scene;
   const Context c{s, vis, pairs, dopt, cache, lit_receivers(s, pairs)};
   const bool budgeted = options.vertex_budget > 0 || options.mesh_tolerance > 0;
@@ -288,7 +290,7 @@ void build_mesh(const Visibility& vis, const PairTable& pairs, const DirectOptio
     lit.mesh_method = "uniform";
     lit.mesh = uniform_to_budget(c, options, mopt, lit);
     lit.max_edge = mopt.max_edge;
-    return;
+    return {};
   }
   lit.mesh_method = "discontinuity";
   EventOptions eo;
@@ -301,10 +303,11 @@ void build_mesh(const Visibility& vis, const PairTable& pairs, const DirectOptio
     refine_to_budget(c, boundaries, options, mopt, dm, lit);
   else
     refine_by_threshold(c, boundaries, options, mopt, dm, lit);
-  swap_for_light(c, dm);
+  std::vector<RgbD> direct = swap_for_light(c, dm);
   lit.max_edge = mopt.max_edge;
   copy_stats(dm, lit);
   lit.mesh = std::move(dm.mesh);
+  return direct;
 }
 
 }  // namespace penumbra

@@ -105,11 +105,12 @@ LitScene run_mesh_stage(Scene scene, const MeshCommandOptions& options) {
   lit.direct_method = options.direct_method == DirectMethod::exact ? "exact" : "sampled";
 
   DirectCache cache;  // exact direct light, kept across the refinement passes
-  build_mesh(*bvh, pairs, dopt, options, cache, lit);
+  std::vector<RgbD> direct = build_mesh(*bvh, pairs, dopt, options, cache, lit);
   lit.timings.mesh = t.seconds();
 
   t.reset();
-  const auto direct = direct_irradiance(s, lit.mesh, *bvh, pairs, dopt, &cache, "direct light (final mesh)");
+  if (direct.size() != lit.mesh.vertex_count())
+    direct = direct_irradiance(s, lit.mesh, *bvh, pairs, dopt, &cache, "direct light (final mesh)");
   if (options.direct_method == DirectMethod::exact) count_umbra_pairs(s, lit.mesh, pairs, lit.pairs);
   lit.timings.direct = t.seconds();
 
@@ -133,12 +134,15 @@ std::vector<int> polygon_obj_faces(const Scene& scene) {
 Image render_lit_mesh(const Mesh& mesh, const CameraSpec& spec, int spp, double* seconds) {
   Timer t;
   const auto bvh = build_mesh_visibility(mesh);
-  const PinholeCamera cam(spec, spec.width, spec.height);
-  RenderOptions ro;
-  ro.spp = spp;
-  Image img = render_mesh(mesh, *bvh, cam, ro);
+  Image img = render_lit_mesh(mesh, *bvh, spec, spp);
   if (seconds) *seconds = t.seconds();
   return img;
+}
+
+Image render_lit_mesh(const Mesh& mesh, const Visibility& bvh, const CameraSpec& spec, int spp) {
+  RenderOptions ro;
+  ro.spp = spp;
+  return render_mesh(mesh, bvh, PinholeCamera(spec, spec.width, spec.height), ro);
 }
 
 std::optional<CameraSpec> find_camera(const std::string& scene_path, const std::string& explicit_path) {
@@ -147,29 +151,30 @@ std::optional<CameraSpec> find_camera(const std::string& scene_path, const std::
   return std::nullopt;
 }
 
-std::vector<WireEdge> wire_edges(const Mesh& mesh, const LitScene* lit, double level) {
+std::vector<WireEdge> wire_edges(const Mesh& mesh, const LitScene* lit) {
   std::vector<WireEdge> out;
   std::set<std::pair<int, int>> seen;
   for (const auto& t : mesh.triangles)
     for (int k = 0; k < 3; ++k) {
       const int a = t[std::size_t(k)], b = t[std::size_t((k + 1) % 3)];
       if (seen.insert({std::min(a, b), std::max(a, b)}).second)
-        out.push_back({mesh.positions[std::size_t(a)], mesh.positions[std::size_t(b)], Rgb(0.45f * float(level))});
+        out.push_back({mesh.positions[std::size_t(a)], mesh.positions[std::size_t(b)], Rgb(0.45f)});
     }
   if (!lit) return out;
-  // On top, the shadow boundaries by kind, as the svg command colours them.
-  const Rgb kind_colour[3] = {Rgb(1, 0.1f, 0.1f), Rgb(0.2f, 0.4f, 1), Rgb(0.1f, 0.9f, 0.1f)};
+  // On top, the shadow boundaries by kind.
   for (std::size_t p = 0; p < lit->boundary_edges.size(); ++p)
-    for (std::size_t e = 0; e < lit->boundary_edges[p].size(); ++e) {
-      const int kind = std::min<int>(lit->boundary_edge_kinds[p][e], 2);
-      out.push_back({lit->boundary_edges[p][e][0], lit->boundary_edges[p][e][1], kind_colour[kind] * float(level)});
-    }
+    for (std::size_t e = 0; e < lit->boundary_edges[p].size(); ++e)
+      out.push_back({lit->boundary_edges[p][e][0], lit->boundary_edges[p][e][1],
+                     discontinuity_colour(lit->boundary_edge_kinds[p][e])});
   return out;
 }
 
-void overlay_wireframe(Image& image, const Mesh& mesh, const CameraSpec& spec, std::span<const WireEdge> edges) {
-  const auto bvh = build_mesh_visibility(mesh);
-  draw_wireframe(image, *bvh, PinholeCamera(spec, spec.width, spec.height), edges);
+void overlay_wireframe(Image& image, const Visibility& bvh, const CameraSpec& spec, std::span<const WireEdge> edges) {
+  // The edges' colours are fractions of the image's bright end.
+  const float level = float(1.0 / auto_exposure(image.pixels));
+  std::vector<WireEdge> scaled(edges.begin(), edges.end());
+  for (WireEdge& e : scaled) e.colour = e.colour * level;
+  draw_wireframe(image, bvh, PinholeCamera(spec, spec.width, spec.height), scaled);
 }
 
 std::vector<CameraSpec> resolve_cameras(const std::string& scene_path, const std::vector<std::string>& explicit_paths,

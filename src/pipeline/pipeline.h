@@ -123,8 +123,6 @@ struct LitMeshOutput {
   std::string up;       // glTF: the scene's up axis, y or z; empty: guessed (a warning when z)
   std::optional<CameraSpec> camera;  // glTF: written as its camera when given
 };
-/// Throws InputError naming the option when `out` names an unknown unit or axis.
-void check_lit_mesh_output(const LitMeshOutput& out);
 
 /// The automatic exposure of a lit mesh: auto_exposure of its vertices'
 /// radiance B / pi (the rule `render` applies to an image's pixels).
@@ -155,15 +153,19 @@ struct SimplifyResult {
 };
 SimplifyResult simplify_lit_mesh(const LitScene& lit, double tolerance);
 
-/// Renders a lit mesh (from run_mesh_stage or read_ply) with `camera`.
+/// Renders a lit mesh (from run_mesh_stage or read_ply) with `camera`; the
+/// second form with its BVH built once (the frames of a walkthrough).
 Image render_lit_mesh(const Mesh& mesh, const CameraSpec& camera, int spp, double* seconds = nullptr);
+Image render_lit_mesh(const Mesh& mesh, const Visibility& mesh_bvh, const CameraSpec& camera, int spp);
 
 /// render --wireframe: the mesh's element edges (grey), and, for a lit
-/// scene, its shadow boundaries on top (D0 red, D1 blue, D2 green), in
-/// linear colour at `level` (the image's bright end).
-std::vector<WireEdge> wire_edges(const Mesh& mesh, const LitScene* lit, double level);
-/// Draws `edges` over an image of `mesh` rendered from `spec`, hidden where a surface is in front.
-void overlay_wireframe(Image& image, const Mesh& mesh, const CameraSpec& spec, std::span<const WireEdge> edges);
+/// scene, its shadow boundaries on top (discontinuity_colour), colours as
+/// fractions of an image's bright end.
+std::vector<WireEdge> wire_edges(const Mesh& mesh, const LitScene* lit);
+/// Draws `edges` over an image rendered from `spec` of the mesh `bvh` holds,
+/// hidden where a surface is in front, their colours scaled to the image's
+/// bright end (the 99th percentile that sets its exposure).
+void overlay_wireframe(Image& image, const Visibility& bvh, const CameraSpec& spec, std::span<const WireEdge> edges);
 
 /// The frames to render: every camera of every file in `explicit_paths` (a
 /// file holds one camera or a JSON list of them), in order; with none,

@@ -18,6 +18,7 @@
 #include <OpenMesh/Tools/Decimater/DecimaterT.hh>
 #include <OpenMesh/Tools/Decimater/ModBaseT.hh>
 
+#include "geometry/box_tree.h"
 #include "geometry/polygon.h"
 #include "pipeline/pipeline.h"
 #include "util/log.h"
@@ -212,41 +213,42 @@ bool build(const Mesh& mesh, const std::vector<int>& tris, PolygonMesh& pm) {
 /// vertex on one of its D0 or D1 edges.
 void lock(PolygonMesh& pm, const std::vector<std::array<Vec3, 2>>& edges, const std::vector<std::uint8_t>& kinds,
           double tol) {
+  std::vector<std::array<Vec3, 2>> d0_d1;
+  for (std::size_t e = 0; e < edges.size(); ++e)
+    if (kinds[e] <= 1) d0_d1.push_back(edges[e]);
+  const SegmentTree locked(std::move(d0_d1));
   for (auto v : pm.m.vertices()) {
     const auto q = pm.m.point(v);
     const Vec3 p{q[0], q[1], q[2]};
-    bool on = pm.m.is_boundary(v);
-    for (std::size_t e = 0; e < edges.size() && !on; ++e)
-      on = kinds[e] <= 1 && segment_distance(edges[e][0], edges[e][1], p) <= tol;
-    pm.m.status(v).set_locked(on);
+    pm.m.status(v).set_locked(pm.m.is_boundary(v) || locked.holds(p, p, tol));
   }
 }
 
 /// Appends polygon p to `out`: its decimated mesh, or its triangles as they are.
 void append(const Mesh& mesh, const std::vector<int>& tris, const PolygonMesh* pm, int p, Mesh& out) {
+  std::vector<std::array<int, 3>> kept;  // in the lit mesh's vertex numbers
+  if (!pm)
+    for (int t : tris) kept.push_back(mesh.triangles[std::size_t(t)]);
+  else
+    for (auto f : pm->m.faces()) {
+      std::array<int, 3> tri{};
+      std::size_t k = 0;
+      for (auto v : pm->m.fv_range(f)) tri[k++] = pm->m.property(pm->source, v);
+      kept.push_back(tri);
+    }
   std::unordered_map<int, int> index;
-  const auto vertex = [&](int v, const RgbD* b) {
+  const auto vertex = [&](int v) {
     auto [it, fresh] = index.try_emplace(v, int(out.positions.size()));
-    if (!fresh) return it->second;
-    out.positions.push_back(mesh.positions[std::size_t(v)]);
-    out.vertex_polygon.push_back(p);
-    out.radiosity.push_back(b ? Rgb(float(b->r), float(b->g), float(b->b)) : mesh.radiosity[std::size_t(v)]);
-    out.vertex_side.push_back(mesh.side_of(std::size_t(v)));
+    if (fresh) {
+      out.positions.push_back(mesh.positions[std::size_t(v)]);
+      out.vertex_polygon.push_back(p);
+      out.radiosity.push_back(mesh.radiosity[std::size_t(v)]);
+      out.vertex_side.push_back(mesh.side_of(std::size_t(v)));
+    }
     return it->second;
   };
-  if (!pm) {
-    for (int t : tris) {
-      const auto& f = mesh.triangles[std::size_t(t)];
-      out.triangles.push_back({vertex(f[0], nullptr), vertex(f[1], nullptr), vertex(f[2], nullptr)});
-      out.triangle_polygon.push_back(p);
-    }
-    return;
-  }
-  for (auto f : pm->m.faces()) {
-    std::array<int, 3> tri{};
-    std::size_t k = 0;
-    for (auto v : pm->m.fv_range(f)) tri[k++] = vertex(pm->m.property(pm->source, v), nullptr);
-    out.triangles.push_back(tri);
+  for (const auto& t : kept) {
+    out.triangles.push_back({vertex(t[0]), vertex(t[1]), vertex(t[2])});
     out.triangle_polygon.push_back(p);
   }
 }

@@ -238,7 +238,6 @@ std::string ignored_warning(const std::string& kind) {
   return kind + " is ignored";
 }
 
-void warn_ignored(const Ignored& ignored, std::vector<std::string>* warnings);
 
 /// tinyobjloader extensions Penumbra has no use for and that it mishandles:
 /// `vw` (skin weights) converts a joint index beyond int to int (undefined
