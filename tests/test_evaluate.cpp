@@ -140,6 +140,12 @@ TEST(VertexBudget, IsKeptAndSpent) {
       const std::size_t v = lit_mesh(s, budget(n, m), dir).vertex_count();
       EXPECT_LE(v, n) << (m == MeshMethod::uniform ? "uniform" : "discontinuity");
       EXPECT_GE(double(v), 0.9 * double(n)) << (m == MeshMethod::uniform ? "uniform" : "discontinuity");
+      if (m != MeshMethod::uniform) continue;
+      // The edge the run reports (and sizes the solver's elements by) is the one its mesh was made with.
+      MeshCommandOptions o = budget(n, m);
+      o.solver.bounces = 0;
+      const LitScene fitted = run_mesh_stage(s, o);
+      EXPECT_EQ(lit_mesh(s, uniform(fitted.max_edge), dir).vertex_count(), fitted.mesh.vertex_count()) << n;
     }
 }
 

@@ -240,14 +240,19 @@ void refine_to_budget(const Context& c, const DiscontinuityBoundaries& boundarie
 Mesh uniform_to_budget(const Context& c, const MeshCommandOptions& options, MeshingOptions& mopt, LitScene& lit) {
   Mesh mesh = mesh_uniform(c.scene, mopt);
   const std::size_t budget = options.vertex_budget;
+  double kept_edge = mopt.max_edge;  // the edge `mesh` was made with
   for (int round = 0; round < 6 && budget > 0; ++round) {
     const double v = double(mesh.vertex_count());
     if (v <= double(budget) && v >= 0.95 * double(budget)) break;
-    mopt.max_edge *= std::sqrt(v / (0.975 * double(budget)));
+    mopt.max_edge = kept_edge * std::sqrt(v / (0.975 * double(budget)));
     check_element_budget(c.scene, mopt.max_edge);
     Mesh next = mesh_uniform(c.scene, mopt);
-    if (next.vertex_count() <= budget || mesh.vertex_count() > budget) mesh = std::move(next);
+    if (next.vertex_count() <= budget || mesh.vertex_count() > budget) {
+      mesh = std::move(next);
+      kept_edge = mopt.max_edge;
+    }
   }
+  mopt.max_edge = kept_edge;  // reported, and the solver's element size follows it
   for (int round = 0; options.mesh_tolerance > 0; ++round) {
     lit.estimated_error = estimate_errors(c, mesh, round + 1).relative();
     if (lit.estimated_error <= options.mesh_tolerance || round == kBudgetPasses) break;
