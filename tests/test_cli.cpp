@@ -345,6 +345,22 @@ TEST(Cli, OutOfMemoryIsSaidPlainly) {
   EXPECT_FALSE(std::filesystem::exists(dir.file("o.ply")));
 }
 
+// Progress is information: one line per stage in a log at --log-level info,
+// none at warning (which still shows warnings), none with --quiet.
+TEST(Cli, ProgressFollowsTheLogLevel) {
+  TempDir dir;
+  const std::string obj = dir.write("scene.obj", small_obj());
+  dir.write("scene.mtl", kMtl);
+  const auto run = [&](const std::string& flags) {
+    return test::run_penumbra("mesh '" + obj + "' -o '" + dir.file("o.ply") + "' " + flags, dir).err;
+  };
+  const std::string info = run(""), warning = run("--log-level warning"), quiet = run("--quiet");
+  EXPECT_NE(info.find("100.0%"), std::string::npos) << info;
+  EXPECT_EQ(info.find("  0.0%"), std::string::npos) << "a log gets the stage's line when it ends, not its steps";
+  EXPECT_EQ(warning.find("100.0%"), std::string::npos) << warning;
+  EXPECT_EQ(quiet.find("100.0%"), std::string::npos) << quiet;
+}
+
 TEST(Cli, MissingSceneNamesTheFile) {
   TempDir dir;
   const RunResult r = test::run_penumbra("mesh '" + dir.file("absent.obj") + "' -o '" + dir.file("x.ply") + "'", dir);
