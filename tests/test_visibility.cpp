@@ -8,6 +8,7 @@
 #include <tbb/global_control.h>
 
 #include "util/random.h"
+#include "visibility/estimate.h"
 #include "visibility/visibility.h"
 
 namespace penumbra {
@@ -62,6 +63,8 @@ TEST_P(VisibilityBruteForce, OccludedAndIntersectAgree) {
   const Visibility vis(s.positions, s.triangles, s.ids);
   Rng rng(7);
   int checked = 0;
+  std::vector<Segment> batch;
+  std::vector<std::uint8_t> truth;
   for (int k = 0; k < 2000; ++k) {
     const Vec3 a = offset + Vec3{rng.uniform(), rng.uniform(), rng.uniform()} * (1.2 * scale);
     const Vec3 b = offset + Vec3{rng.uniform(), rng.uniform(), rng.uniform()} * (1.2 * scale);
@@ -76,6 +79,8 @@ TEST_P(VisibilityBruteForce, OccludedAndIntersectAgree) {
     // Float BVH vs double truth: skip crossings within 1e-4 of an edge or end.
     if (min_margin < 1e-4) continue;
     ++checked;
+    batch.push_back({a, b});
+    truth.push_back(nearest_tri >= 0);
     ASSERT_EQ(vis.occluded(a, b), nearest_tri >= 0) << a << " -> " << b;
     Ray r{a, b - a, 0, 1};
     const Hit h = vis.intersect(r);
@@ -87,6 +92,10 @@ TEST_P(VisibilityBruteForce, OccludedAndIntersectAgree) {
     }
   }
   EXPECT_GT(checked, 1500);
+  // The same queries traced together as packets, in this thread.
+  std::vector<std::uint8_t> together(batch.size(), 7);
+  vis.occluded_here(batch, together);
+  EXPECT_EQ(together, truth);
 }
 
 INSTANTIATE_TEST_SUITE_P(Magnitudes, VisibilityBruteForce, ::testing::Values(1e-3, 1.0, 1e3, 1e5),
@@ -135,6 +144,39 @@ TEST(Visibility, BatchedQueriesMatchAtOneAndTwoThreads) {
   EXPECT_EQ(one, two);
   EXPECT_EQ(one, serial);
   EXPECT_GE(vis.rays_cast(), 3 * segs.size());
+}
+
+/// Two facing unit squares one apart (z = 0 up, z = 1 down), centred on x = 0.
+Vec3 on_square(Rng& r, double z) { return {r.uniform() - 0.5, r.uniform() - 0.5, z}; }
+
+TEST(VisibilityBatch, KernelWeightedFractionsKeepTheirOwnRays) {
+  // An opaque half-plane x < 0 at z = 0.5: a ray is blocked where it crosses
+  // there, at (xa + xb) / 2 < 0. The kernel is symmetric under x -> -x, so the
+  // weighted visibility of the squares is 1/2 exactly; the estimate with 4,096
+  // rays is within 4 standard deviations (0.5 / sqrt(4096) each) of it.
+  const std::vector<Vec3> wall{{-10, -10, 0.5}, {0, -10, 0.5}, {0, 10, 0.5}, {-10, 10, 0.5}};
+  const std::vector<std::array<int, 3>> tris{{0, 1, 2}, {0, 2, 3}};
+  const Visibility vis(wall, tris, std::vector<int>{0, 0});
+  const Vec3 up{0, 0, 1}, down{0, 0, -1};
+  VisibilityBatch batch;
+  Rng rng(3);
+  const int half = batch.add([](Rng& r) { return on_square(r, 0); }, up, [](Rng& r) { return on_square(r, 1); }, down,
+                             4096, rng);
+  // Squares both right of the wall see each other fully; squares facing away
+  // from each other have no ray to cast (visibility 1 by convention).
+  const int open = batch.add([](Rng& r) { return on_square(r, 0) + Vec3{2, 0, 0}; }, up,
+                             [](Rng& r) { return on_square(r, 1) + Vec3{2, 0, 0}; }, down, 64, rng);
+  const int away = batch.add([](Rng& r) { return on_square(r, 0); }, down, [](Rng& r) { return on_square(r, 1); }, up,
+                             64, rng);
+  const int hidden = batch.add([](Rng& r) { return on_square(r, 0) - Vec3{3, 0, 0}; }, up,
+                               [](Rng& r) { return on_square(r, 1) - Vec3{3, 0, 0}; }, down, 64, rng);
+  const std::uint64_t before = vis.rays_cast();
+  batch.trace(vis);
+  EXPECT_EQ(vis.rays_cast() - before, 4096u + 64u + 64u);
+  EXPECT_NEAR(batch.visibility(half), 0.5, 4 * 0.5 / 64);
+  EXPECT_EQ(batch.visibility(open), 1.0);
+  EXPECT_EQ(batch.visibility(away), 1.0);
+  EXPECT_EQ(batch.visibility(hidden), 0.0);
 }
 
 }  // namespace

@@ -397,15 +397,6 @@ Vec3 random_point(const Node& n, Rng& rng) {
   return n.corner[0] * (1 - su) + n.corner[1] * (su * (1 - v)) + n.corner[2] * (su * v);
 }
 
-/// Kernel-weighted fraction of rays from x (normal n) to random points of q
-/// that get through.
-double point_visibility(const Context& c, const Vec3& x, const Vec3& n, const Node& q, std::uint64_t seed) {
-  Rng rng(seed);
-  return weighted_visibility(
-      c.vis, [&](Rng&) { return x; }, n, [&](Rng& r) { return random_point(q, r); }, c.normal(q),
-      c.opt.visibility_samples, rng);
-}
-
 /// Whether something may block rays between the elements: the pair is not
 /// unoccluded and a candidate occluder meets the capsule around their
 /// centroids.
@@ -1106,11 +1097,33 @@ void reuse_weak_visibility(std::vector<Term>& terms, const RgbD& from_clusters) 
   }
 }
 
+/// The sum of the terms' values at x (normal n), each times its visibility:
+/// the link's, or the kernel-weighted fraction of the point's own rays to
+/// random points of the source (seeded by `id` and the source). A point's
+/// rays, several hundred on a floor among boxes, are traced together.
+RgbD visible_sum(const Context& c, const Vec3& x, const Vec3& n, std::span<const Term> terms, std::uint64_t id) {
+  thread_local VisibilityBatch batch;
+  thread_local std::vector<int> estimate;
+  batch.clear();
+  estimate.clear();
+  for (const Term& t : terms) {
+    Rng rng(hash_ids(id, t.source->key, 0x7e47));
+    estimate.push_back(t.rays ? batch.add([&](Rng&) { return x; }, n, [&](Rng& r) { return random_point(*t.source, r); },
+                                          c.normal(*t.source), c.opt.visibility_samples, rng)
+                              : -1);
+  }
+  batch.trace(c.vis);
+  RgbD sum;
+  for (std::size_t i = 0; i < terms.size(); ++i)
+    sum += terms[i].value * (estimate[i] >= 0 ? batch.visibility(estimate[i]) : double(terms[i].link->visibility));
+  return sum;
+}
+
 /// Indirect irradiance at the point x of polygon p, from the links of the
 /// leaf holding it and of its ancestors, with exact point factors. Where a
-/// link is partly blocked, the point casts its own rays (seeded by `id` and
-/// the source): the element-to-element fraction would carry the shadow of
-/// the part of a leaf under a box to the point beside it.
+/// link is partly blocked, the point casts its own rays: the
+/// element-to-element fraction would carry the shadow of the part of a leaf
+/// under a box to the point beside it.
 RgbD gather_point(const Context& c, const Hierarchy& h, int p, Vec3 x, std::uint64_t id) {
   const Vec3& nrm = c.scene.polygons[std::size_t(p)].normal;
   const Node* leaf = locate(h, p, x, nrm);
@@ -1120,18 +1133,13 @@ RgbD gather_point(const Context& c, const Hierarchy& h, int p, Vec3 x, std::uint
   // direction depends on that triangle, and the limits need not sum to the
   // closure of a room (a furnace corner gets 0.984 instead of 1).
   x = x + (leaf->centroid - x) * 1e-6;
-  RgbD hi = gather_clusters(*leaf, x, nrm);
+  const RgbD from_clusters = gather_clusters(*leaf, x, nrm);
   thread_local std::vector<Term> terms;
   terms.clear();
   for (const Node* n = leaf; n; n = n->parent)
     for (const Link& l : n->links) add_terms(c, x, nrm, l, terms);
-  reuse_weak_visibility(terms, hi);
-  for (const Term& t : terms) {
-    const double vis =
-        t.rays ? point_visibility(c, x, nrm, *t.source, hash_ids(id, t.source->key, 0x7e47)) : double(t.link->visibility);
-    hi += t.value * vis;
-  }
-  return hi;
+  reuse_weak_visibility(terms, from_clusters);
+  return from_clusters + visible_sum(c, x, nrm, terms, id);
 }
 
 /// The indirect irradiance of every display vertex, a point value each (the

@@ -100,9 +100,9 @@ Visibility::Visibility(std::span<const Vec3> positions, std::span<const std::arr
 
 Visibility::~Visibility() = default;
 
-void Visibility::count_ray() const {
+void Visibility::count_rays(std::size_t n) const {
   const int slot = tbb::this_task_arena::current_thread_index();
-  rays_[std::size_t(slot < 0 ? 0 : slot) % kCounters].n.fetch_add(1, std::memory_order_relaxed);
+  rays_[std::size_t(slot < 0 ? 0 : slot) % kCounters].n.fetch_add(n, std::memory_order_relaxed);
 }
 
 std::uint64_t Visibility::rays_cast() const {
@@ -111,29 +111,66 @@ std::uint64_t Visibility::rays_cast() const {
   return total;
 }
 
-bool Visibility::occluded(const Vec3& a, const Vec3& b) const {
+namespace {
+
+/// The Embree ray of the open segment a-b, relative to `origin`; false when
+/// the segment is no longer than twice the error bound (both ends on the same
+/// surface point: nothing can lie between them). The direction is left
+/// unnormalised, so t runs from 0 at a to 1 at b, and both ends move in by
+/// the bound so the surfaces a and b lie on never count as blockers.
+bool segment_ray(const Vec3& a, const Vec3& b, const Vec3& origin, double epsilon, RTCRay& ray) {
   const Vec3 d = b - a;
   const double len = length(d);
-  if (!(len > 2 * epsilon_)) return false;  // both ends on the same surface point
-  count_ray();
-  RTCIntersectContext context;
-  rtcInitIntersectContext(&context);
-  RTCRay ray{};
-  const Vec3 o = a - origin_;
+  if (!(len > 2 * epsilon)) return false;
+  ray = RTCRay{};
+  const Vec3 o = a - origin;
   ray.org_x = float(o.x);
   ray.org_y = float(o.y);
   ray.org_z = float(o.z);
-  // Unnormalised direction: t runs from 0 at a to 1 at b; both ends move in
-  // by epsilon so the surfaces a and b lie on never count as blockers.
   ray.dir_x = float(d.x);
   ray.dir_y = float(d.y);
   ray.dir_z = float(d.z);
-  ray.tnear = float(epsilon_ / len);
-  ray.tfar = float(1.0 - epsilon_ / len);
+  ray.tnear = float(epsilon / len);
+  ray.tfar = float(1.0 - epsilon / len);
   ray.mask = 0xFFFFFFFFu;
-  ray.flags = 0;
+  return true;
+}
+
+/// Embree marks an occluded ray by setting its tfar to -inf.
+bool blocked(const RTCRay& ray) { return ray.tfar == -std::numeric_limits<float>::infinity(); }
+
+}  // namespace
+
+bool Visibility::occluded(const Vec3& a, const Vec3& b) const {
+  RTCRay ray;
+  if (!segment_ray(a, b, origin_, epsilon_, ray)) return false;
+  count_rays(1);
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
   rtcOccluded1(impl_->scene, &context, &ray);
-  return ray.tfar == -std::numeric_limits<float>::infinity();
+  return blocked(ray);
+}
+
+void Visibility::occluded_here(std::span<const Segment> segments, std::span<std::uint8_t> out) const {
+  if (out.size() < segments.size()) throw RunError("Visibility::occluded_here: output too small");
+  thread_local std::vector<RTCRay> rays;
+  thread_local std::vector<std::size_t> index;
+  rays.clear();
+  index.clear();
+  for (std::size_t k = 0; k < segments.size(); ++k) {
+    out[k] = 0;
+    RTCRay ray;
+    if (!segment_ray(segments[k].a, segments[k].b, origin_, epsilon_, ray)) continue;
+    rays.push_back(ray);
+    index.push_back(k);
+  }
+  if (rays.empty()) return;
+  count_rays(rays.size());
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  rtcOccluded1M(impl_->scene, &context, rays.data(), unsigned(rays.size()), sizeof(RTCRay));
+  for (std::size_t i = 0; i < rays.size(); ++i) out[index[i]] = blocked(rays[i]) ? 1 : 0;
 }
 
 void Visibility::occluded(std::span<const Segment> segments, std::span<std::uint8_t> out) const {
@@ -141,13 +178,12 @@ void Visibility::occluded(std::span<const Segment> segments, std::span<std::uint
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, segments.size(), 256),
                     [&](const tbb::blocked_range<std::size_t>& r) {
                       set_ftz_daz();
-                      for (std::size_t i = r.begin(); i != r.end(); ++i)
-                        out[i] = occluded(segments[i].a, segments[i].b) ? 1 : 0;
+                      occluded_here(segments.subspan(r.begin(), r.size()), out.subspan(r.begin(), r.size()));
                     });
 }
 
 Hit Visibility::intersect(const Ray& r) const {
-  count_ray();
+  count_rays(1);
   RTCIntersectContext context;
   rtcInitIntersectContext(&context);
   RTCRayHit rh{};

@@ -51,6 +51,10 @@ class Visibility {
   bool occluded(const Vec3& a, const Vec3& b) const;
   /// Many segments at once, in parallel; out[k] = 1 when segment k is blocked.
   void occluded(std::span<const Segment> segments, std::span<std::uint8_t> out) const;
+  /// Many segments at once in the calling thread, traced as Embree's packets
+  /// (a stream, reordered for coherence): the same answers as one at a time,
+  /// for the few dozen to few thousand queries of one estimate.
+  void occluded_here(std::span<const Segment> segments, std::span<std::uint8_t> out) const;
   Hit intersect(const Ray& ray) const;
 
   /// Absolute distance below which a ray end is treated as on a surface:
@@ -72,7 +76,7 @@ class Visibility {
   };
   static constexpr std::size_t kCounters = 64;
   mutable std::array<Counter, kCounters> rays_{};
-  void count_ray() const;
+  void count_rays(std::size_t n) const;
 };
 
 /// BVH over a scene's polygons (each triangulated); Hit::id is the polygon index.
