@@ -222,6 +222,7 @@ struct Context {
   double plane_tolerance = 0;
   std::vector<Frame> frames{};  // per polygon: the axes of radiosity slopes
   std::atomic<std::size_t> nodes{0};
+  int round = 0;  // of refinement
 
   const Vec3& normal(const Node& n) const { return scene.polygons[std::size_t(n.polygon)].normal; }
 };
@@ -734,11 +735,15 @@ void source_terms(const Context& c, const Vec3& x, const Vec3& n, const Node& so
 /// exchanges with exactly once), with the factors taken again from the
 /// leaf's own centroid. Pushing an ancestor's irradiance down instead, as
 /// HSA91 do, mixes factors from different points, which need not close: a
-/// furnace then gains 1.6e-3 over five bounces.
-void flatten(const Context& c, Hierarchy& h, int round) {
-  Progress progress(fmt::format("hierarchical leaf links (round {})", round + 1), h.leaves.size());
+/// furnace then gains 1.6e-3 over five bounces. Elements that stopped being
+/// leaves let theirs go.
+void flatten(const Context& c, Hierarchy& h) {
+  for (Node* n : h.all)
+    if (!n->leaf()) std::vector<Link>().swap(n->flat);
+  Progress progress(fmt::format("hierarchical leaf links (round {})", c.round + 1), h.leaves.size());
   tbb::parallel_for(std::size_t(0), h.leaves.size(), [&](std::size_t i) {
     Node& leaf = *h.leaves[i];
+    progress.advance();
     leaf.flat.clear();
     for (const Node* n = &leaf; n; n = n->parent)
       for (const Link& l : n->links) {
@@ -748,7 +753,6 @@ void flatten(const Context& c, Hierarchy& h, int round) {
                        leaf.flat.push_back({&s, f, l.visibility, m, l.occludable});
                      });
       }
-    progress.advance();
   });
   progress.done();
 }
@@ -772,7 +776,8 @@ RgbD cluster_irradiance(const Cluster& q, const Vec3& x, const Vec3& n, double v
 RgbD gather_clusters(const Node& leaf, const Vec3& x, const Vec3& n) {
   RgbD g;
   for (const Node* a = &leaf; a; a = a->parent)
-    for (const auto& [q, v] : a->cluster_links) g += cluster_irradiance(*q, x, n, v);
+    for (const auto& [q, v] : a->cluster_links)
+      if (v > 0) g += cluster_irradiance(*q, x, n, v);
   return g;
 }
 
@@ -965,28 +970,21 @@ bool behind(const Context& c, const Node& p, const Cluster& q) {
   return dot(far - p.centroid, n) <= c.plane_tolerance;
 }
 
-/// Links receiver p to the scene below cluster q (Smits, Arvo & Greenberg
-/// 1994's refinement, with clusters as sources): q stands for its members
-/// when p is outside its bounding sphere by at least q's radius (a point
-/// source is then a fair image of it) and the power it could send, rho_p
-/// P_q A_p / (pi gap^2), is below epsilon; otherwise the bigger of the two
-/// is opened (p bisected, or q's children linked), down to pairs of
-/// elements, which HSA91's element refinement takes over.
-void refine_from_cluster(Context& c, Node& p, const Cluster& q) {
-  if (q.root) {
-    if (q.root->polygon == p.polygon) return;
-    const PairClass cls = c.pairs(q.root->polygon, p.polygon);
-    if (cls != PairClass::culled) refine(c, p, *q.root, cls);
-    return;
-  }
-  if (behind(c, p, q)) return;
+/// Whether receiver p may take cluster q as one source: p lies outside q's
+/// bounding sphere by at least q's radius (a point source is then a fair
+/// image of it) and the power q could send, rho_p P_q A_p / (pi gap^2), is
+/// below epsilon.
+bool accepts_cluster(const Context& c, const Node& p, const Cluster& q) {
   const double gap = distance(p.centroid, q.centre) - p.radius - q.radius;
   const double bound = mean(p.rho) * q.power * p.area / (kPi * gap * gap);
-  if (gap >= q.radius && bound <= c.epsilon_power) {
-    const double v = cluster_visibility(c, p, q);
-    if (v > 0) p.cluster_links.push_back({&q, v});
-    return;
-  }
+  return gap >= q.radius && bound <= c.epsilon_power;
+}
+
+void refine_from_cluster(Context& c, Node& p, const Cluster& q);
+
+/// Opens the pair (p, cluster q) one level: p bisected where it is the
+/// larger, else q's children linked.
+void open_cluster(Context& c, Node& p, const Cluster& q) {
   if (p.radius > q.radius && p.splittable) {
     split(c, p);
     for (auto& k : p.children()) refine_from_cluster(c, *k, q);
@@ -995,32 +993,91 @@ void refine_from_cluster(Context& c, Node& p, const Cluster& q) {
   for (const Cluster* sub : q.sub) refine_from_cluster(c, p, *sub);
 }
 
-/// HSA91's initial linking and refinement, from the latest radiosities, with
-/// clusters: every root receives from the whole scene's cluster, opened as
-/// the bound demands, so links grow with what each receiver needs to see,
-/// not with the polygons squared. Each task owns one receiver root and the
-/// links of its subtree.
-void link(Context& c, Hierarchy& h, int round) {
+/// Links receiver p to the scene below cluster q (Smits, Arvo & Greenberg
+/// 1994's refinement, with clusters as sources): q stands for its members
+/// where accepts_cluster says so; otherwise the bigger of the two is opened,
+/// down to pairs of elements, which HSA91's element refinement takes over.
+/// A cluster link whose rays were all blocked is kept (it sends nothing), so
+/// a later round can still open it.
+void refine_from_cluster(Context& c, Node& p, const Cluster& q) {
+  if (q.root) {
+    if (q.root->polygon == p.polygon) return;
+    const PairClass cls = c.pairs(q.root->polygon, p.polygon);
+    if (cls != PairClass::culled) refine(c, p, *q.root, cls);
+    return;
+  }
+  if (behind(c, p, q)) return;
+  if (accepts_cluster(c, p, q)) {
+    p.cluster_links.push_back({&q, cluster_visibility(c, p, q)});
+    return;
+  }
+  open_cluster(c, p, q);
+}
+
+/// Whether refine would accept the link l of receiver p as it is, with the
+/// current radiosities: its power is within epsilon, or neither element may
+/// split (the contact and plane conditions depend on the geometry alone, and
+/// held when the link was made).
+bool keeps(const Context& c, const Node& p, const Link& l) {
+  const Node& q = *l.source;
+  const double error = mean(p.rho) * mean(q.reflected) * l.factor * p.area;
+  return !(error > c.epsilon_power) || !(p.splittable || q.splittable);
+}
+
+/// HSA91's refinement of existing links after a solve (their RefineLinks):
+/// each link of p's subtree that now carries more than epsilon is refined
+/// further, each cluster link that no longer holds is opened; the others,
+/// with their visibility, stay. Links only ever get finer, so a round costs
+/// what the new radiosities ask for, not a linking from the top again.
+void relink(Context& c, Node& p) {
+  std::vector<std::pair<const Cluster*, double>> clusters = std::move(p.cluster_links);
+  std::vector<Link> links = std::move(p.links);
+  p.cluster_links.clear();
+  p.links.clear();
+  for (const auto& [q, v] : clusters) {
+    if (accepts_cluster(c, p, *q)) {
+      p.cluster_links.push_back({q, v});
+      continue;
+    }
+    open_cluster(c, p, *q);
+  }
+  for (const Link& l : links) {
+    if (keeps(c, p, l)) {
+      p.links.push_back(l);
+      continue;
+    }
+    // Links hold their sources const for the gathers; the hierarchy owns
+    // them, and refinement may split them.
+    refine(c, p, const_cast<Node&>(*l.source), c.pairs(l.source->polygon, p.polygon));
+  }
+  if (!p.leaf())
+    for (auto& k : p.children()) relink(c, *k);
+}
+
+/// HSA91's initial linking and refinement, with clusters: in the first round
+/// every root receives from the whole scene's cluster, opened as the bound
+/// demands, so links grow with what each receiver needs to see, not with
+/// the polygons squared; later rounds refine those links with the solved
+/// radiosities (relink). Each task owns one receiver root and the links of
+/// its subtree.
+void link(Context& c, Hierarchy& h) {
   double reflected_power = 0;
   for (auto& r : h.roots) reflected_power += mean(r->reflected) * r->area;
   c.epsilon_power = c.opt.link_epsilon * std::max(reflected_power, 1e-300);
-  for (Node* n : h.all) {
-    n->links.clear();
-    n->cluster_links.clear();
-  }
   refresh_clusters(h);  // the bounds of refine_from_cluster; slopes are fitted before each sweep
-  Progress progress(fmt::format("hierarchical links (round {})", round + 1), h.roots.size());
+  Progress progress(fmt::format("hierarchical links (round {})", c.round + 1), h.roots.size());
   tbb::parallel_for(std::size_t(0), h.roots.size(), [&](std::size_t i) {
-    if (h.top()) refine_from_cluster(c, *h.roots[i], *h.top());
+    if (c.round > 0) relink(c, *h.roots[i]);
+    else if (h.top()) refine_from_cluster(c, *h.roots[i], *h.top());
     progress.advance();
   });
   progress.done();
   h.collect();
-  flatten(c, h, round);
+  flatten(c, h);
   if (log_level() >= LogLevel::debug) {
     std::size_t flat = 0;
     for (Node* n : h.leaves) flat += n->flat.size();
-    log_debug("hierarchical round {}: {} elements, {} leaves, {} leaf links", round + 1, h.all.size(),
+    log_debug("hierarchical round {}: {} elements, {} leaves, {} leaf links", c.round + 1, h.all.size(),
               h.leaves.size(), flat);
   }
 }
@@ -1215,7 +1272,8 @@ SolveResult solve_hierarchical(const Scene& scene, Mesh& mesh, const Visibility&
   double residual = 0;
   const int rounds = opt.bounces == 0 ? 0 : std::max(1, opt.refine_rounds);
   for (int round = 0; round < rounds; ++round) {
-    link(c, h, round);
+    c.round = round;
+    link(c, h);
     Timer t;
     const int sweeps = sweep(c, h, opt.bounces, opt.tolerance * std::max(power, 1e-300), residual);
     out.iterations += sweeps;
