@@ -699,6 +699,9 @@ TEST(FarTriangleFormFactor, ErrorFallsWithDistanceAsTheRuleSays) {
   const double at2 = worst_far_error(2, 12), at4 = worst_far_error(4, 12), at8 = worst_far_error(8, 12);
   std::printf("far factor, worst relative error at 2, 4, 8 R: %.2e, %.2e, %.2e\n", at2, at4, at8);
   EXPECT_LT(at4, 1.5e-4);
+  // Hierarchical radiosity's elements take the rule beyond 8 radii
+  // (kRadonRadii), where a closed room must still close to about 1e-6.
+  EXPECT_LT(at8, 2e-6);
   EXPECT_GT(at4 / at8, 16.0);
   EXPECT_GT(at2 / at4, 8.0);
 }

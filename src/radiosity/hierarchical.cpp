@@ -398,6 +398,19 @@ Vec3 random_point(const Node& n, Rng& rng) {
   return n.corner[0] * (1 - su) + n.corner[1] * (su * (1 - v)) + n.corner[2] * (su * v);
 }
 
+/// Beyond this many of a source's radii its factor is Radon's degree-5 rule
+/// (far_triangle_form_factor): the error falls as (R/d)^6, at most 1.4e-6
+/// of the factor here (FarTriangleFormFactor's test), for a quarter of the
+/// exact contour integral's cost; nearer, the contour integral.
+constexpr double kRadonRadii = 8;
+
+/// The unoccluded factor from x (normal n) to the element s, at distance d
+/// from its centroid.
+double factor_to(const Context& c, const Vec3& x, const Vec3& n, const Node& s, double d) {
+  return d > kRadonRadii * s.radius ? far_triangle_form_factor(x, n, s.corner, c.normal(s))
+                                    : point_front_form_factor(x, n, s.corner, c.normal(s));
+}
+
 /// Whether something may block rays between the elements: the pair is not
 /// unoccluded and a candidate occluder meets the capsule around their
 /// centroids.
@@ -476,7 +489,7 @@ bool split_larger(Context& c, Node& p, Node& q, PairClass cls) {
 /// that subtends more and recurse. Links go to p's subtree only, so tasks
 /// over different receiver roots never write the same node.
 void refine(Context& c, Node& p, Node& q, PairClass cls) {
-  const double f = point_front_form_factor(p.centroid, c.normal(p), q.corner, c.normal(q));
+  const double f = factor_to(c, p.centroid, c.normal(p), q, distance(p.centroid, q.centroid));
   // A receiver that straddles the source's plane (the floor around a box's
   // side) sees it from part of its area only: the centroid tells nothing.
   if (must_split(c, p, q)) {
@@ -699,10 +712,10 @@ const Cluster* build_clusters(const Context& c, Hierarchy& h, std::span<Node*> r
 /// the hierarchy made there. Farther, a source with children sends its linear
 /// fit through the factor's moment. For the `display` (final radiosities),
 /// beyond 4 of its radii the factor is Radon's rule (within 7e-5 there);
-/// the elements' gather takes the exact contour integral, which closes a
-/// room to rounding.
-/// `known`: the exact factor from x to the source, where the caller has it
-/// (a link's own receiver), or negative.
+/// the elements' gather takes it beyond kRadonRadii only (factor_to), so
+/// that a closed room still closes to 1e-6.
+/// `known`: the factor from x to the source, where the caller has it (a
+/// link's own receiver), or negative.
 template <class Emit>
 void source_terms(const Context& c, const Vec3& x, const Vec3& n, const Node& source, bool display, double known,
                   Emit&& emit) {
@@ -724,7 +737,7 @@ void source_terms(const Context& c, const Vec3& x, const Vec3& n, const Node& so
   double f = 0;
   if (known >= 0) f = known;
   else if (display && far) f = sloped ? fm.factor : far_triangle_form_factor(x, n, source.corner, m);
-  else f = point_front_form_factor(x, n, source.corner, m);
+  else f = factor_to(c, x, n, source, d);
   if (!(f > 0)) return;
   const Frame& frame = c.frames[std::size_t(source.polygon)];
   const Moment moment{float(dot(fm.moment, frame.u)), float(dot(fm.moment, frame.v))};
