@@ -88,8 +88,17 @@ struct Link {
   const Node* source;
   double factor;      // exact unoccluded factor from the receiver's centroid
   float visibility;   // fraction of the shadow rays that got through
-  Moment moment{};    // leaves' flat links: the factor's moment over the source
   bool occludable = false;  // visibility came from rays (something may block)
+};
+
+/// One source element as a leaf's centroid gathers it in the sweeps, with
+/// its link's visibility V folded in: the source sends R F V + g . M V. In
+/// float: 24 bytes instead of a Link's 32 (there are tens of millions; the
+/// factors' closure in a room moves by 1e-7).
+struct FlatLink {
+  const Node* source;
+  float factor;   // unoccluded factor from the leaf's centroid, times V
+  Moment moment;  // the factor's first moment over the source, times V (zero: no slope to read)
 };
 
 struct Node {
@@ -109,7 +118,7 @@ struct Node {
   RgbD indirect;          // H from the links (last sweep; the mean, above the leaves)
   RgbD next;              // Jacobi scratch
   std::vector<Link> links;  // as refined: to this element, from sources at any level
-  std::vector<Link> flat;   // leaves: own and ancestors' links, factors from here
+  std::vector<FlatLink> flat;  // leaves: own and ancestors' links, factors from here
   /// Links from clusters far enough to stand for all their members, with
   /// the visibility their rays found.
   std::vector<std::pair<const Cluster*, double>> cluster_links;
@@ -514,7 +523,7 @@ void refine(Context& c, Node& p, Node& q, PairClass cls) {
   // box's first bounce at 4 rays).
   const double error = mean(p.rho) * mean(q.reflected) * f * p.area;
   if (error > c.epsilon_power && split_larger(c, p, q, cls)) return;
-  p.links.push_back({&q, f, float(v), {}, occludable(c, p, q, cls)});
+  p.links.push_back({&q, f, float(v), occludable(c, p, q, cls)});
 }
 
 template <class F>
@@ -752,7 +761,7 @@ void source_terms(const Context& c, const Vec3& x, const Vec3& n, const Node& so
 /// leaves let theirs go.
 void flatten(const Context& c, Hierarchy& h) {
   for (Node* n : h.all)
-    if (!n->leaf()) std::vector<Link>().swap(n->flat);
+    if (!n->leaf()) std::vector<FlatLink>().swap(n->flat);
   Progress progress(fmt::format("hierarchical leaf links (round {})", c.round + 1), h.leaves.size());
   tbb::parallel_for(std::size_t(0), h.leaves.size(), [&](std::size_t i) {
     Node& leaf = *h.leaves[i];
@@ -763,7 +772,8 @@ void flatten(const Context& c, Hierarchy& h) {
         if (!(l.visibility > 0)) continue;
         source_terms(c, leaf.centroid, c.normal(leaf), *l.source, false, n == &leaf ? l.factor : -1.0,
                      [&](const Node& s, double f, const Moment& m, double) {
-                       leaf.flat.push_back({&s, f, l.visibility, m, l.occludable});
+                       const float v = l.visibility;
+                       leaf.flat.push_back({&s, float(f * v), {m[0] * v, m[1] * v}});
                      });
       }
   });
@@ -799,7 +809,7 @@ void gather(const Context& c, Hierarchy& h) {
   tbb::parallel_for(std::size_t(0), h.leaves.size(), [&](std::size_t i) {
     Node& n = *h.leaves[i];
     RgbD g = gather_clusters(n, n.centroid, c.normal(n));
-    for (const Link& l : n.flat) g += sent(*l.source, l.factor, l.moment) * double(l.visibility);
+    for (const FlatLink& l : n.flat) g += sent(*l.source, l.factor, l.moment);
     n.indirect = g;
     n.next = n.rho * (n.direct + g);
   });
@@ -1151,11 +1161,12 @@ void reuse_weak_visibility(std::vector<Term>& terms, const RgbD& from_clusters) 
   thread_local std::vector<std::pair<double, std::size_t>> weak;
   weak.clear();
   RgbD total = from_clusters;
-  for (std::size_t i = 0; i < terms.size(); ++i) {
-    const RgbD& e = terms[i].value;
-    total += e * double(terms[i].link->visibility);
-    if (terms[i].rays) weak.emplace_back(e.max(), i);
-  }
+  for (const Term& t : terms) total += t.value * double(t.link->visibility);
+  // A term above this in its largest channel stops the walk below wherever
+  // it comes, so only the terms under it need sorting.
+  const double cap = kReusedShare * total.max();
+  for (std::size_t i = 0; i < terms.size(); ++i)
+    if (terms[i].rays && terms[i].value.max() <= cap) weak.emplace_back(terms[i].value.max(), i);
   std::sort(weak.begin(), weak.end());
   RgbD reused;
   for (const auto& [e, i] : weak) {
