@@ -1,6 +1,10 @@
 // PLY, EXR, PNG and atomic-write tests (src/io/).
+#include <ImfChannelList.h>
+#include <ImfFrameBuffer.h>
+#include <ImfOutputFile.h>
 #include <ImfRgbaFile.h>
 #include <gtest/gtest.h>
+#include <zlib.h>
 #include <sys/resource.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -304,6 +308,29 @@ TEST_F(IoTest, ExrReadErrorsAreInputErrors) {
   EXPECT_THROW(read_exr(file("junk.exr")), InputError);
 }
 
+TEST_F(IoTest, ErrorsQuotingTheFileStayOnOneLine) {
+  // Found by fuzz_image: a channel name holding a newline came back inside
+  // the message (OpenEXR's, and the reader's list of the channels present).
+  {
+    Imf::Header header(1, 1);
+    header.channels().insert("a\nb", Imf::Channel(Imf::FLOAT));
+    Imf::OutputFile out(file("odd.exr").c_str(), header);
+    float value = 1;
+    Imf::FrameBuffer fb;
+    fb.insert("a\nb", Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(&value), sizeof value, sizeof value));
+    out.setFrameBuffer(fb);
+    out.writePixels(1);
+  }
+  try {
+    read_exr(file("odd.exr"));
+    ADD_FAILURE() << "an EXR without R, G, B was read";
+  } catch (const InputError& e) {
+    const std::string what = e.what();
+    EXPECT_EQ(what.find('\n'), std::string::npos) << what;
+    EXPECT_NE(what.find("no R channel (channels: a\\x0ab)"), std::string::npos) << what;
+  }
+}
+
 // ------------------------------------------------------------------- PNG and tone mapping
 
 std::uint32_t big_endian_u32(const std::string& b, std::size_t at) {
@@ -323,6 +350,39 @@ TEST_F(IoTest, PngIsValidRgb8) {
   EXPECT_EQ(b[25], 2);  // colour type RGB
   EXPECT_EQ(b.substr(b.size() - 8, 4), "IEND");
   EXPECT_EQ(listing(), std::vector<std::string>{"img.png"});
+}
+
+void put_big_endian_u32(std::string& b, std::size_t at, std::uint32_t v) {
+  for (int k = 0; k < 4; ++k) b[at + std::size_t(k)] = char(v >> (24 - 8 * k));
+}
+
+TEST_F(IoTest, ImagesClaimingMoreThanTheLimitAreRefusedBeforeReading) {
+  // A PNG whose header says a million by a million pixels (libpng's own
+  // limit; libpng's size macro wraps at 32 bits there) and an EXR whose data
+  // window says 2^15 x 2^15: each refused by its size, naming the file.
+  write_png(file("img.png"), test_image(), 1.0);
+  std::string b = slurp(file("img.png"));
+  put_big_endian_u32(b, 16, 1000000);
+  put_big_endian_u32(b, 20, 1000000);
+  put_big_endian_u32(b, 29, std::uint32_t(crc32(0, reinterpret_cast<const Bytef*>(b.data() + 12), 17)));
+  spit(file("huge.png"), b);
+  try {
+    read_png(file("huge.png"));
+    ADD_FAILURE() << "a PNG of 10^12 pixels was read";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("huge.png"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("unsupported image size 1000000x1000000"), std::string::npos) << e.what();
+  }
+  {
+    Imf::RgbaOutputFile out(file("huge.exr").c_str(), Imf::Header(Imath::Box2i({0, 0}, {0, 0}),
+                                                                   Imath::Box2i({0, 0}, {32767, 32767})));
+  }  // the header only: writing no pixels
+  try {
+    read_exr(file("huge.exr"));
+    ADD_FAILURE() << "an EXR of 2^30 pixels was read";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("unsupported image size 32768x32768"), std::string::npos) << e.what();
+  }
 }
 
 TEST(ToneMap, SrgbValues) {

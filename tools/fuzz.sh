@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer harnesses of tools/fuzz/ with clang (ASan + UBSan) into
 # build-fuzz/ (or $FUZZ_BUILD_DIR) and runs each for $FUZZ_SECONDS (default 60)
-# from the seed corpus in tests/fuzz_corpus/{obj,mtl,camera,ply,gltf}/.
+# from the seed corpus in tests/fuzz_corpus/{obj,mtl,camera,ply,gltf,image}/.
 #
 #   bash tools/fuzz.sh                 # all harnesses, 60 s each
 #   FUZZ_SECONDS=300 bash tools/fuzz.sh obj camera
@@ -34,7 +34,7 @@ mkdir -p "$build"
 cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ \
   -DPENUMBRA_FUZZ=ON -DPENUMBRA_BUILD_TESTS=OFF -DPENUMBRA_BUILD_BENCHMARKS=OFF \
   > "$build/configure.log" 2>&1 || { cat "$build/configure.log"; exit 1; }
-all=(obj mtl camera ply gltf)
+all=(obj mtl camera ply gltf image)
 cmake --build "$build" -j "$jobs" --target "${all[@]/#/fuzz_}"
 
 # The harnesses hand the loader files: they write them under here.
@@ -63,8 +63,9 @@ for name in "${names[@]}"; do
   log="$build/fuzz_$name.log"
   # -timeout: one input taking 10 s is a hang; -max_len: scenes of a few KiB
   # reach every path of the readers, longer inputs only slow the search.
+  rss=2048
   "$exe" "$corpus" "$root/tests/fuzz_corpus/$name" -dict="$root/tools/fuzz/$name.dict" \
-    -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -max_len=8192 \
+    -max_total_time="$seconds" -timeout=10 -rss_limit_mb="$rss" -max_len=8192 \
     -artifact_prefix="$artifacts/" -print_final_stats=1 > "$log" 2>&1 || true
   execs="$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' || echo 0)"
   took="$(grep -o 'stat::average_exec_per_sec: *[0-9]*' "$log" | grep -o '[0-9]*$' || echo 0)"

@@ -78,8 +78,11 @@ Image read_exr_pixels(const std::string& path) {
   const Imath::Box2i window = file.header().dataWindow();
   const long long w = (long long)window.max.x - window.min.x + 1,
                   h = (long long)window.max.y - window.min.y + 1;
-  if (w <= 0 || h <= 0 || w * h > (1LL << 28))  // 3 GiB of float RGB
+  if (w <= 0 || h <= 0 || w * h > kMaxImagePixels)
     throw InputError(path, 0, "unsupported image size " + std::to_string(w) + "x" + std::to_string(h));
+  // Before the pixels are allocated: every chunk of the data window must be
+  // in the file (a truncated file would only fail later, in readPixels).
+  if (!file.isComplete()) throw InputError(path, 0, "incomplete EXR: pixels of its data window are missing");
   const Imf::ChannelList& channels = file.header().channels();
   for (const char* name : kChannels) {
     if (channels.findChannel(name)) continue;

@@ -22,6 +22,11 @@ struct Image {
   }
 };
 
+/// The most pixels an image file may hold to be read: 2^28, a 16,384 x
+/// 16,384 render (the largest camera size), 3 GiB of float RGB. A header
+/// claiming more is refused before anything is allocated.
+constexpr long long kMaxImagePixels = 1LL << 28;
+
 /// Throws RunError naming `path` when the image is empty or its pixel count
 /// does not match its size (checked before any output is written).
 void check_image_shape(const std::string& path, const Image& image);

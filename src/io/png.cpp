@@ -6,6 +6,7 @@
 #include <cerrno>
 #include <cmath>
 #include <csetjmp>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
 
@@ -136,8 +137,16 @@ Image read_png(const std::string& path) {
   png.version = PNG_IMAGE_VERSION;
   if (!png_image_begin_read_from_file(&png, path.c_str()))
     throw InputError(path, 0, std::string("not a readable PNG: ") + png.message);
+  // libpng's own size macro computes in 32 bits: a header of a million by a
+  // million pixels (libpng's default limit) would wrap it and overrun the
+  // buffer. The size is checked, and the buffer sized, in 64 bits.
+  if (std::int64_t(png.width) * std::int64_t(png.height) > kMaxImagePixels) {
+    const std::string size = std::to_string(png.width) + "x" + std::to_string(png.height);
+    png_image_free(&png);
+    throw InputError(path, 0, "unsupported image size " + size);
+  }
   png.format = PNG_FORMAT_RGB;
-  std::vector<unsigned char> rgb(PNG_IMAGE_SIZE(png));
+  std::vector<unsigned char> rgb(std::size_t(png.width) * std::size_t(png.height) * 3);
   if (!png_image_finish_read(&png, nullptr, rgb.data(), 0, nullptr)) {
     png_image_free(&png);
     throw InputError(path, 0, std::string("broken PNG: ") + png.message);

@@ -49,7 +49,8 @@ class FuzzDir {
     set_log_level(LogLevel::error);  // the loader's warnings would flood stderr
   }
   ~FuzzDir() {
-    for (const char* name : {"scene.obj", "scene.mtl", "lit.ply", "lit.gltf"}) ::unlink(file(name).c_str());
+    for (const char* name : {"scene.obj", "scene.mtl", "lit.ply", "lit.gltf", "image.exr", "image.png"})
+      ::unlink(file(name).c_str());
     ::rmdir(path_.c_str());
   }
   std::string file(const std::string& name) const { return path_ + "/" + name; }
