@@ -25,6 +25,8 @@ namespace {
 struct VertexInfo {
   int boundary = -1;  // index into the input boundary loop, -1 for other points
   int index = -1;     // index in the output (of its first copy)
+  bool on_constraint = false;  // an end of a constrained edge (the boundary's included)
+  bool on_d0 = false;          // an end of a D0 edge: its copies split there
 };
 
 // Constraints do not cross (the arrangement resolved every intersection), but
@@ -176,6 +178,7 @@ class Builder {
     insert_input();
     if (in_.max_edge > 0) refine();
     mark_domain(cdt_);
+    mark_constrained_vertices();
     emit_vertices();
     emit_triangles();
     emit_edges();
@@ -334,13 +337,16 @@ class Builder {
     }
   }
 
-  bool on_constraint(Vertex v) const {
-    auto e = cdt_.incident_edges(v), done = e;
-    if (e == nullptr) return false;
-    do {
-      if (cdt_.is_constrained(*e)) return true;
-    } while (++e != done);
-    return false;
+  /// Marks the ends of every constrained edge, and of every D0 edge, in one
+  /// pass over the edges (circulating around every vertex instead cost a
+  /// third of the triangulation's own time on a floor of 10^5 vertices).
+  void mark_constrained_vertices() {
+    for (auto e = cdt_.finite_edges_begin(); e != cdt_.finite_edges_end(); ++e) {
+      if (!cdt_.is_constrained(*e)) continue;
+      const Vertex a = e->first->vertex(CDT::cw(e->second)), b = e->first->vertex(CDT::ccw(e->second));
+      a->info().on_constraint = b->info().on_constraint = true;
+      if (edge_kind(a, b) == 0) a->info().on_d0 = b->info().on_d0 = true;
+    }
   }
 
   /// Kind of a constrained edge: the strongest of the constraints it lies on.
@@ -360,7 +366,7 @@ class Builder {
     for (auto v = cdt_.finite_vertices_begin(); v != cdt_.finite_vertices_end(); ++v) {
       v->info().index = int(out_.positions.size());
       out_.positions.push_back(world(v));
-      if (v->info().boundary < 0 && !on_constraint(v)) out_.free_vertices.push_back(out_.positions.back());
+      if (v->info().boundary < 0 && !v->info().on_constraint) out_.free_vertices.push_back(out_.positions.back());
       out_.side.push_back({});
     }
   }
@@ -370,7 +376,8 @@ class Builder {
   /// boundary; each run after the first gets its own copy.
   void emit_triangles() {
     std::map<std::pair<const void*, int>, int> corner;  // (face, local vertex) -> output index
-    for (auto v = cdt_.finite_vertices_begin(); v != cdt_.finite_vertices_end(); ++v) split_vertex(v, corner);
+    for (auto v = cdt_.finite_vertices_begin(); v != cdt_.finite_vertices_end(); ++v)
+      if (v->info().on_d0) split_vertex(v, corner);  // elsewhere one copy serves every face
     for (auto f = cdt_.finite_faces_begin(); f != cdt_.finite_faces_end(); ++f) {
       if (!f->is_in_domain()) continue;
       std::array<int, 3> t;

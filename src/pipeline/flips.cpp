@@ -51,13 +51,20 @@ EdgeTable edge_triangles(const Mesh& m) {
   return out;
 }
 
+/// Every vertex in its polygon's plane.
+std::vector<Vec2> local_coordinates(const Mesh& m, const std::vector<Frame>& frames) {
+  std::vector<Vec2> out(m.vertex_count());
+  for (std::size_t v = 0; v < out.size(); ++v) out[v] = frames[std::size_t(m.vertex_polygon[v])].to_local(m.positions[v]);
+  return out;
+}
+
 struct Flipper {
   Mesh& m;
   const std::vector<double>& f;  // the light at each vertex
-  const std::vector<Frame>& frames;
+  const std::vector<Vec2> local;  // the vertices in their polygons' planes
   EdgeTable sides;
 
-  Vec2 at(int v) const { return frames[std::size_t(m.vertex_polygon[std::size_t(v)])].to_local(m.positions[std::size_t(v)]); }
+  const Vec2& at(int v) const { return local[std::size_t(v)]; }
 
   /// The gradient of the linear interpolant on triangle (a, b, c); false when degenerate.
   bool gradient(int a, int b, int c, Vec2& g) const {
@@ -179,7 +186,7 @@ void lock_constrained(Flipper& fl, const std::vector<std::vector<KindedSegment>>
 
 std::size_t swap_edges_for_light(Mesh& mesh, const std::vector<double>& light, const std::vector<Frame>& frames,
                                  const std::vector<std::vector<KindedSegment>>& constraints, double tol) {
-  Flipper fl{mesh, light, frames, edge_triangles(mesh)};
+  Flipper fl{mesh, light, local_coordinates(mesh, frames), edge_triangles(mesh)};
   lock_constrained(fl, constraints, tol);
   std::size_t flips = 0;
   // Lawson's sweeps; each lowers the total, so they end. Every sweep walks
