@@ -23,6 +23,21 @@ double feature_tolerance(const Scene& scene) {
 
 namespace {
 
+/// Polygons expected to hold more vertices than this (their extra points,
+/// constraint ends and boundary points, and their area at the size bound)
+/// are meshed after the first conforming round.
+constexpr double kDeferredAbove = 20000;
+
+bool large_polygon(const Scene& scene, const ConformingBoundary& cb, int p,
+                   const std::vector<KindedSegment>& constraints, const MeshingOptions& opt) {
+  // An equilateral mesh of edge e has a vertex per sqrt(3)/4 e^2 x 2 = 0.87 e^2;
+  // Delaunay refinement to the bound makes about twice that.
+  const double e = opt.max_edge;
+  const double by_area = e > 0 ? scene.polygons[std::size_t(p)].area / (0.43 * e * e) : 0;
+  const double extra = std::size_t(p) < opt.extra_points.size() ? double(opt.extra_points[std::size_t(p)].size()) : 0;
+  return by_area + extra + 2.0 * double(constraints.size()) + double(cb.boundary(p).size()) > kDeferredAbove;
+}
+
 /// `previous`: the polygon's earlier mesh when it is only to take new boundary
 /// points (its vertices are kept, nothing is refined), else null.
 PolygonCdtOutput mesh_one(const Scene& scene, const ConformingBoundary& cb, int p,
@@ -86,8 +101,13 @@ Mesh mesh_polygons(const Scene& scene, ConformingBoundary& cb,
     return std::size_t(p) < constraints.size() ? constraints[std::size_t(p)] : none;
   };
   std::vector<PolygonCdtOutput> parts(n);
-  std::vector<int> todo(n);
-  for (std::size_t p = 0; p < n; ++p) todo[p] = int(p);
+  // The largest polygons wait for the first round: they are meshed once
+  // with the points their neighbours put on shared edges, instead of again
+  // for them (a floor under 3,000 boxes took 1.1-1.8 s a round, on one core).
+  std::vector<int> todo, deferred;
+  for (std::size_t p = 0; p < n; ++p)
+    (large_polygon(scene, cb, int(p), constraints_of(int(p)), opt) ? deferred : todo).push_back(int(p));
+  if (todo.empty()) todo.swap(deferred);
   int rounds = 0;
   Progress progress(opt.stage, n);
   while (!todo.empty()) {
@@ -98,8 +118,9 @@ Mesh mesh_polygons(const Scene& scene, ConformingBoundary& cb,
     tbb::parallel_for(std::size_t(0), todo.size(), [&](std::size_t k) {
       const std::size_t p = std::size_t(todo[k]);
       const PolygonCdtOutput previous = refine ? PolygonCdtOutput{} : parts[p];
+      const bool first = parts[p].triangles.empty();
       parts[p] = mesh_one(scene, cb, todo[k], constraints_of(todo[k]), opt, refine ? nullptr : &previous);
-      if (rounds == 1) progress.advance();
+      if (first) progress.advance();
     });
     // Serial and in polygon order, so the result is the same at any thread
     // count. A polygon's own Steiner points are already in its mesh, at
@@ -111,6 +132,8 @@ Mesh mesh_polygons(const Scene& scene, ConformingBoundary& cb,
       for (const Vec3& s : parts[std::size_t(p)].boundary_steiner)
         for (int q : cb.add_point(s))
           if (q != p) again.insert(q);
+    again.insert(deferred.begin(), deferred.end());
+    deferred.clear();
     todo.assign(again.begin(), again.end());
   }
   progress.done();

@@ -53,6 +53,21 @@ TEST(UniformMesher, TJunctionSceneIsConforming) {
   EXPECT_EQ(count_t_vertices(scene, mesh), 0u);
 }
 
+TEST(UniformMesher, ALargePolygonMeshedAfterItsNeighboursStillConforms) {
+  // At this edge the long quad expects some 24,000 vertices, past the size
+  // from which a polygon waits for the first conforming round (its
+  // neighbours, half its area, do not): it then takes their points on the
+  // shared edges once, and the mesh must still be a conforming partition.
+  const Scene scene = t_junction_scene();
+  MeshingOptions opt;
+  opt.max_edge = 0.014;
+  MeshingStats stats;
+  const Mesh mesh = mesh_uniform(scene, opt, &stats);
+  expect_valid_partition(scene, mesh);
+  EXPECT_EQ(count_t_vertices(scene, mesh), 0u);
+  EXPECT_GT(stats.shared_points, 0u);
+}
+
 TEST(UniformMesher, RespectsSizeAndAngleBounds) {
   const Scene scene = t_junction_scene();
   MeshingOptions opt;
