@@ -44,28 +44,26 @@ Scene t_junction_scene() {
   return sb.build();
 }
 
-TEST(UniformMesher, TJunctionSceneIsConforming) {
-  const Scene scene = t_junction_scene();
+/// Meshes the scene uniformly at `max_edge` and checks that the mesh is a
+/// valid partition without T-vertices, with points shared across edges.
+void expect_conforming_mesh(const Scene& scene, double max_edge) {
   MeshingOptions opt;
-  opt.max_edge = 0.3;
-  const Mesh mesh = mesh_uniform(scene, opt);
+  opt.max_edge = max_edge;
+  MeshingStats stats;
+  const Mesh mesh = mesh_uniform(scene, opt, &stats);
   expect_valid_partition(scene, mesh);
   EXPECT_EQ(count_t_vertices(scene, mesh), 0u);
+  EXPECT_GT(stats.shared_points, 0u);
 }
+
+TEST(UniformMesher, TJunctionSceneIsConforming) { expect_conforming_mesh(t_junction_scene(), 0.3); }
 
 TEST(UniformMesher, ALargePolygonMeshedAfterItsNeighboursStillConforms) {
   // At this edge the long quad expects some 24,000 vertices, past the size
   // from which a polygon waits for the first conforming round (its
   // neighbours, half its area, do not): it then takes their points on the
   // shared edges once, and the mesh must still be a conforming partition.
-  const Scene scene = t_junction_scene();
-  MeshingOptions opt;
-  opt.max_edge = 0.014;
-  MeshingStats stats;
-  const Mesh mesh = mesh_uniform(scene, opt, &stats);
-  expect_valid_partition(scene, mesh);
-  EXPECT_EQ(count_t_vertices(scene, mesh), 0u);
-  EXPECT_GT(stats.shared_points, 0u);
+  expect_conforming_mesh(t_junction_scene(), 0.014);
 }
 
 TEST(UniformMesher, RespectsSizeAndAngleBounds) {
@@ -88,14 +86,8 @@ TEST(UniformMesher, RespectsSizeAndAngleBounds) {
 }
 
 TEST(UniformMesher, CornellBoxIsValidAndConforming) {
-  const Scene scene = load_obj(test::source_path("scenes/cornell_box.obj"));
-  MeshingOptions opt;
-  opt.max_edge = 60;
-  MeshingStats stats;
-  const Mesh mesh = mesh_uniform(scene, opt, &stats);
-  expect_valid_partition(scene, mesh);
-  EXPECT_EQ(count_t_vertices(scene, mesh), 0u);
-  EXPECT_GT(stats.shared_points, 0u);  // the ceiling's T-junctions around the light
+  // Points are shared at the ceiling's T-junctions around the light.
+  expect_conforming_mesh(load_obj(test::source_path("scenes/cornell_box.obj")), 60);
 }
 
 TEST(UniformMesher, SharedEdgeVerticesAreBitwiseEqual) {
