@@ -58,6 +58,17 @@ TEST(FuzzRegression, MtllibWithNulBytesNamingTheFolder) {
   expect_input_error([&] { load_obj(obj); }, obj, 1, "NUL byte at column 8");
 }
 
+// Found by fuzz_obj in CI's smoke run: a face index above 2^31 / 3 overflowed
+// int in 3 * index while the scene's bounds were taken over the used
+// vertices (undefined behaviour, which UBSan shows: `tools/fuzz.sh --replay obj`
+// on tests/fuzz_corpus/obj/face_index_overflow.obj), before the face check could refuse it.
+TEST(FuzzRegression, FaceIndexWhoseTripleOverflowsInt) {
+  TempDir d;
+  d.write("scene.mtl", kMtl);
+  const std::string obj = d.write("scene.obj", obj_with("f 1214748368 4 3 2\n"));
+  expect_input_error([&] { load_obj(obj); }, obj, 7, "face refers to vertex 1214748368, outside the 4 vertices");
+}
+
 TEST(FuzzRegression, NulByteInAFaceLine) {
   TempDir d;
   d.write("scene.mtl", kMtl);

@@ -373,6 +373,18 @@ TEST_F(IoTest, ImagesClaimingMoreThanTheLimitAreRefusedBeforeReading) {
     EXPECT_NE(std::string(e.what()).find("huge.png"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("unsupported image size 1000000x1000000"), std::string::npos) << e.what();
   }
+  // A chunk claiming more bytes than the file has (libpng would allocate
+  // them first: found by fuzz_image, 1.9 GB for a 725-byte file).
+  const std::string valid = slurp(file("img.png"));
+  spit(file("long_chunk.png"), valid.substr(0, 33) + std::string("\x70\0\0\0tEXtkey", 11));
+  try {
+    read_png(file("long_chunk.png"));
+    ADD_FAILURE() << "a PNG with a 1.9 GB chunk in 44 bytes was read";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("PNG chunk 'tEXt' at byte 33 claims 1879048192 bytes; the file has 3 left"),
+              std::string::npos)
+        << e.what();
+  }
   {
     Imf::RgbaOutputFile out(file("huge.exr").c_str(), Imf::Header(Imath::Box2i({0, 0}, {0, 0}),
                                                                    Imath::Box2i({0, 0}, {32767, 32767})));

@@ -131,11 +131,34 @@ void write_png(const std::string& path, const Image& image, double exposure) {
   write_atomically(path, [&](const std::string& tmp) { write_png_file(path, tmp, image, rgb, text); });
 }
 
+/// Every chunk after the signature must fit in the file: libpng allocates a
+/// chunk's claimed length before it reads it (a 725-byte file whose tEXt
+/// chunk claimed 1.9 GB took 5 s and 1.9 GB to refuse). A file without the
+/// signature is left to libpng to name.
+void check_png_chunks(const std::string& path, const std::string& bytes) {
+  static const char kSignature[] = "\x89PNG\r\n\x1a\n";
+  if (bytes.compare(0, 8, kSignature, 8) != 0) return;
+  for (std::size_t at = 8; at + 8 <= bytes.size();) {
+    std::uint32_t length = 0;  // big-endian
+    for (std::size_t k = 0; k < 4; ++k) length = length << 8 | static_cast<unsigned char>(bytes[at + k]);
+    const std::string type = bytes.substr(at + 4, 4);
+    const std::size_t left = bytes.size() - at - 8;
+    if (std::uint64_t(length) + 4 > left)
+      throw InputError(path, 0, "PNG chunk '" + type + "' at byte " + std::to_string(at) + " claims " +
+                                    std::to_string(length) + " bytes; the file has " + std::to_string(left) +
+                                    " left: it is truncated or corrupt");
+    if (type == "IEND") return;
+    at += 12 + length;
+  }
+}
+
 Image read_png(const std::string& path) {
-  if (const std::string why = input_problem(path); !why.empty()) throw InputError(path, 0, why);
+  std::string bytes, why;
+  if (!read_text_file(path, &bytes, &why)) throw InputError(path, 0, why);
+  check_png_chunks(path, bytes);
   png_image png{};
   png.version = PNG_IMAGE_VERSION;
-  if (!png_image_begin_read_from_file(&png, path.c_str()))
+  if (!png_image_begin_read_from_memory(&png, bytes.data(), bytes.size()))
     throw InputError(path, 0, std::string("not a readable PNG: ") + png.message);
   // libpng's own size macro computes in 32 bits: a header of a million by a
   // million pixels (libpng's default limit) would wrap it and overrun the

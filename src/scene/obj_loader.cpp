@@ -848,8 +848,8 @@ Scene load_obj(const std::string& path, const LoadOptions& options, std::vector<
   const auto& v = obj.attrib.vertices;
   for (const auto& shape : obj.shapes)
     for (const auto& idx : shape.mesh.indices)
-      if (idx.vertex_index >= 0 && std::size_t(3 * idx.vertex_index + 2) < v.size()) {
-        const double* c = &v[std::size_t(3 * idx.vertex_index)];
+      if (idx.vertex_index >= 0 && std::size_t(idx.vertex_index) < v.size() / 3) {  // in size_t: no overflow
+        const double* c = &v[3 * std::size_t(idx.vertex_index)];
         scene.bounds.extend(Vec3(c[0], c[1], c[2]));
       }
   FaceSink sink{scene, path, SceneTolerances::of(scene), options, warnings};
