@@ -86,7 +86,7 @@ using Moment = std::array<float, 2>;
 
 struct Link {
   const Node* source;
-  double factor;      // exact unoccluded factor from the receiver's centroid
+  double factor;      // unoccluded factor from the receiver's centroid (factor_to)
   float visibility;   // fraction of the shadow rays that got through
   bool occludable = false;  // visibility came from rays (something may block)
 };
