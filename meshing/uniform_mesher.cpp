@@ -117,9 +117,11 @@ Mesh mesh_polygons(const Scene& scene, ConformingBoundary& cb,
                                  "first {})", todo.size(), todo.front()));
     tbb::parallel_for(std::size_t(0), todo.size(), [&](std::size_t k) {
       const std::size_t p = std::size_t(todo[k]);
-      const PolygonCdtOutput previous = refine ? PolygonCdtOutput{} : parts[p];
+      // A polygon not meshed yet (a deferred one) is meshed from nothing,
+      // whatever the round: it has no earlier mesh to take points into.
       const bool first = parts[p].triangles.empty();
-      parts[p] = mesh_one(scene, cb, todo[k], constraints_of(todo[k]), opt, refine ? nullptr : &previous);
+      const PolygonCdtOutput previous = refine || first ? PolygonCdtOutput{} : parts[p];
+      parts[p] = mesh_one(scene, cb, todo[k], constraints_of(todo[k]), opt, refine || first ? nullptr : &previous);
       if (first) progress.advance();
     });
     // Serial and in polygon order, so the result is the same at any thread

@@ -45,15 +45,23 @@ Scene t_junction_scene() {
 }
 
 /// Meshes the scene uniformly at `max_edge` and checks that the mesh is a
-/// valid partition without T-vertices, with points shared across edges.
-void expect_conforming_mesh(const Scene& scene, double max_edge) {
+/// valid partition without T-vertices, with points shared across edges and
+/// no edge above the bound.
+void expect_conforming_mesh(const Scene& scene, double max_edge,
+                            int refining_rounds = MeshingOptions{}.refining_rounds) {
   MeshingOptions opt;
   opt.max_edge = max_edge;
+  opt.refining_rounds = refining_rounds;
   MeshingStats stats;
   const Mesh mesh = mesh_uniform(scene, opt, &stats);
   expect_valid_partition(scene, mesh);
   EXPECT_EQ(count_t_vertices(scene, mesh), 0u);
   EXPECT_GT(stats.shared_points, 0u);
+  double longest = 0;  // the size bound holds everywhere: later points only shorten edges
+  for (const auto& t : mesh.triangles)
+    for (std::size_t k = 0; k < 3; ++k)
+      longest = std::max(longest, distance(mesh.positions[std::size_t(t[k])], mesh.positions[std::size_t(t[(k + 1) % 3])]));
+  EXPECT_LE(longest, max_edge * (1 + 1e-9));
 }
 
 TEST(UniformMesher, TJunctionSceneIsConforming) { expect_conforming_mesh(t_junction_scene(), 0.3); }
@@ -64,6 +72,9 @@ TEST(UniformMesher, ALargePolygonMeshedAfterItsNeighboursStillConforms) {
   // neighbours, half its area, do not): it then takes their points on the
   // shared edges once, and the mesh must still be a conforming partition.
   expect_conforming_mesh(t_junction_scene(), 0.014);
+  // Also when only the first round refines: the deferred polygon, meshed in
+  // the second, is still meshed (and refined) from nothing.
+  expect_conforming_mesh(t_junction_scene(), 0.014, 1);
 }
 
 TEST(UniformMesher, RespectsSizeAndAngleBounds) {
