@@ -11,7 +11,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numeric>
 #include <unordered_map>
+
+#include <tbb/parallel_for.h>
 
 #include "geometry/box_tree.h"
 #include "geometry/polygon.h"
@@ -38,15 +41,15 @@ struct Sides {
 };
 using EdgeTable = std::unordered_map<Edge, Sides, EdgeHash>;
 
-/// The triangles on each side of every edge.
-EdgeTable edge_triangles(const Mesh& m) {
+/// The triangles on each side of every edge of the triangles `tris`.
+EdgeTable edge_triangles(const Mesh& m, const std::vector<int>& tris) {
   EdgeTable out;
-  out.reserve(m.triangle_count() * 2);
-  for (std::size_t t = 0; t < m.triangle_count(); ++t)
-    for (int k = 0; k < 3; ++k) {
-      auto [it, fresh] = out.try_emplace(key(m.triangles[t][std::size_t(k)], m.triangles[t][std::size_t((k + 1) % 3)]),
-                                         Sides{{int(t), -1}});
-      if (!fresh) it->second.tris[1] = int(t);
+  out.reserve(tris.size() * 2);
+  for (const int t : tris)
+    for (std::size_t k = 0; k < 3; ++k) {
+      const auto& f = m.triangles[std::size_t(t)];
+      auto [it, fresh] = out.try_emplace(key(f[k], f[(k + 1) % 3]), Sides{{t, -1}});
+      if (!fresh) it->second.tris[1] = t;
     }
   return out;
 }
@@ -61,7 +64,7 @@ std::vector<Vec2> local_coordinates(const Mesh& m, const std::vector<Frame>& fra
 struct Flipper {
   Mesh& m;
   const std::vector<double>& f;  // the light at each vertex
-  const std::vector<Vec2> local;  // the vertices in their polygons' planes
+  const std::vector<Vec2>& local;  // the vertices in their polygons' planes
   EdgeTable sides;
 
   const Vec2& at(int v) const { return local[std::size_t(v)]; }
@@ -166,34 +169,22 @@ bool Flipper::try_flip(const Edge& e) {
   return true;
 }
 
-/// Locks every edge lying on a constraint of its polygon: both ends within
-/// `tol` of one segment.
-void lock_constrained(Flipper& fl, const std::vector<std::vector<KindedSegment>>& constraints, double tol) {
-  std::vector<SegmentTree> trees;
-  for (const auto& segments : constraints) {
-    std::vector<std::array<Vec3, 2>> ends;
-    for (const KindedSegment& s : segments) ends.push_back({s.a, s.b});
-    trees.emplace_back(std::move(ends));
-  }
-  for (auto& [e, side] : fl.sides) {
-    const std::size_t p = std::size_t(fl.m.vertex_polygon[std::size_t(e.first)]);
-    if (side.tris[1] < 0 || p >= trees.size()) continue;  // a border never turns anyway
-    side.locked = trees[p].holds(fl.m.positions[std::size_t(e.first)], fl.m.positions[std::size_t(e.second)], tol);
-  }
+/// Locks every edge lying on a constraint of the polygon (in `tree`): both
+/// ends within `tol` of one segment.
+void lock_constrained(Flipper& fl, const SegmentTree& tree, double tol) {
+  for (auto& [e, side] : fl.sides)
+    if (side.tris[1] >= 0)  // a border never turns anyway
+      side.locked = tree.holds(fl.m.positions[std::size_t(e.first)], fl.m.positions[std::size_t(e.second)], tol);
 }
 
-}  // namespace
-
-std::size_t swap_edges_for_light(Mesh& mesh, const std::vector<double>& light, const std::vector<Frame>& frames,
-                                 const std::vector<std::vector<KindedSegment>>& constraints, double tol) {
-  Flipper fl{mesh, light, local_coordinates(mesh, frames), edge_triangles(mesh)};
-  lock_constrained(fl, constraints, tol);
+/// Lawson's sweeps over one polygon's triangles; each lowers the total, so
+/// they end. Every sweep walks all edges in order, but tries only those
+/// whose six triangles changed since their last try (Sides::dirty): the same
+/// swaps as trying them all, at the cost of the first sweep and the swaps'
+/// neighbourhoods after it (a 1,000-box room: 2.5 -> 1.1 s). Returns the
+/// swaps made.
+std::size_t swap_polygon(Flipper& fl) {
   std::size_t flips = 0;
-  // Lawson's sweeps; each lowers the total, so they end. Every sweep walks
-  // all edges in order, but tries only those whose six triangles changed
-  // since their last try (Sides::dirty): the same swaps as trying them all,
-  // at the cost of the first sweep and the swaps' neighbourhoods after it
-  // (a 1,000-box room: 2.5 -> 1.1 s).
   for (int pass = 0; pass < 16; ++pass) {
     std::vector<Edge> edges;  // in order of their ends: the result depends on the mesh alone
     edges.reserve(fl.sides.size());
@@ -206,6 +197,29 @@ std::size_t swap_edges_for_light(Mesh& mesh, const std::vector<double>& light, c
     if (now == 0) break;
   }
   return flips;
+}
+
+}  // namespace
+
+std::size_t swap_edges_for_light(Mesh& mesh, const std::vector<double>& light, const std::vector<Frame>& frames,
+                                 const std::vector<std::vector<KindedSegment>>& constraints, double tol) {
+  const std::vector<Vec2> local = local_coordinates(mesh, frames);
+  std::vector<std::vector<int>> tris(frames.size());
+  for (std::size_t t = 0; t < mesh.triangle_count(); ++t) tris[std::size_t(mesh.triangle_polygon[t])].push_back(int(t));
+  // Polygons share no vertex (each has its own copies), so no edge and no
+  // swap crosses from one to another: they are swapped in parallel, each
+  // exactly as in one pass over the whole mesh.
+  std::vector<std::size_t> flips(tris.size());
+  tbb::parallel_for(std::size_t(0), tris.size(), [&](std::size_t p) {
+    if (tris[p].empty()) return;
+    Flipper fl{mesh, light, local, edge_triangles(mesh, tris[p])};
+    std::vector<std::array<Vec3, 2>> ends;
+    if (p < constraints.size())
+      for (const KindedSegment& s : constraints[p]) ends.push_back({s.a, s.b});
+    lock_constrained(fl, SegmentTree(std::move(ends)), tol);
+    flips[p] = swap_polygon(fl);
+  });
+  return std::accumulate(flips.begin(), flips.end(), std::size_t(0));
 }
 
 }  // namespace penumbra
