@@ -30,8 +30,9 @@ constexpr double kDeferredAbove = 20000;
 
 bool large_polygon(const Scene& scene, const ConformingBoundary& cb, int p,
                    const std::vector<KindedSegment>& constraints, const MeshingOptions& opt) {
-  // An equilateral mesh of edge e has a vertex per sqrt(3)/4 e^2 x 2 = 0.87 e^2;
-  // Delaunay refinement to the bound makes about twice that.
+  // A vertex per 0.43 e^2: twice the density of an equilateral mesh of edge
+  // e (a vertex per 0.87 e^2), as refinement to the bound makes (the vertex
+  // budget in cdt.cpp counts the same way).
   const double e = opt.max_edge;
   const double by_area = e > 0 ? scene.polygons[std::size_t(p)].area / (0.43 * e * e) : 0;
   const double extra = std::size_t(p) < opt.extra_points.size() ? double(opt.extra_points[std::size_t(p)].size()) : 0;
@@ -119,9 +120,9 @@ Mesh mesh_polygons(const Scene& scene, ConformingBoundary& cb,
       const std::size_t p = std::size_t(todo[k]);
       // A polygon not meshed yet (a deferred one) is meshed from nothing,
       // whatever the round: it has no earlier mesh to take points into.
-      const bool first = parts[p].triangles.empty();
-      const PolygonCdtOutput previous = refine || first ? PolygonCdtOutput{} : parts[p];
-      parts[p] = mesh_one(scene, cb, todo[k], constraints_of(todo[k]), opt, refine || first ? nullptr : &previous);
+      const bool first = parts[p].triangles.empty(), from_nothing = refine || first;
+      const PolygonCdtOutput previous = from_nothing ? PolygonCdtOutput{} : std::move(parts[p]);
+      parts[p] = mesh_one(scene, cb, todo[k], constraints_of(todo[k]), opt, from_nothing ? nullptr : &previous);
       if (first) progress.advance();
     });
     // Serial and in polygon order, so the result is the same at any thread

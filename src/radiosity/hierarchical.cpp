@@ -1188,10 +1188,13 @@ RgbD visible_sum(const Context& c, const Vec3& x, const Vec3& n, std::span<const
   batch.clear();
   estimate.clear();
   for (const Term& t : terms) {
+    if (!t.rays) {
+      estimate.push_back(-1);
+      continue;
+    }
     Rng rng(hash_ids(id, t.source->key, 0x7e47));
-    estimate.push_back(t.rays ? batch.add([&](Rng&) { return x; }, n, [&](Rng& r) { return random_point(*t.source, r); },
-                                          c.normal(*t.source), c.opt.visibility_samples, rng)
-                              : -1);
+    estimate.push_back(batch.add([&](Rng&) { return x; }, n, [&](Rng& r) { return random_point(*t.source, r); },
+                                 c.normal(*t.source), c.opt.visibility_samples, rng));
   }
   batch.trace(c.vis);
   RgbD sum;

@@ -136,6 +136,9 @@ bool segment_ray(const Vec3& a, const Vec3& b, const Vec3& origin, double epsilo
   return true;
 }
 
+/// Fewer rays than this are traced one by one, more as one stream.
+constexpr std::size_t kStreamFrom = 16;
+
 /// Embree marks an occluded ray by setting its tfar to -inf.
 bool blocked(const RTCRay& ray) { return ray.tfar == -std::numeric_limits<float>::infinity(); }
 
@@ -168,8 +171,14 @@ void Visibility::occluded_here(std::span<const Segment> segments, std::span<std:
   count_rays(rays.size());
   RTCIntersectContext context;
   rtcInitIntersectContext(&context);
-  context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-  rtcOccluded1M(impl_->scene, &context, rays.data(), unsigned(rays.size()), sizeof(RTCRay));
+  // A stream pays for itself from a few dozen rays: the four of one link's
+  // estimate traced as a stream took the display gather 14.3 -> 16.2 s.
+  if (rays.size() < kStreamFrom) {
+    for (RTCRay& ray : rays) rtcOccluded1(impl_->scene, &context, &ray);
+  } else {
+    context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+    rtcOccluded1M(impl_->scene, &context, rays.data(), unsigned(rays.size()), sizeof(RTCRay));
+  }
   for (std::size_t i = 0; i < rays.size(); ++i) out[index[i]] = blocked(rays[i]) ? 1 : 0;
 }
 
