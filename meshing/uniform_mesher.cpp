@@ -25,7 +25,7 @@ namespace {
 
 /// Polygons expected to hold more vertices than this (their extra points,
 /// constraint ends and boundary points, and their area at the size bound)
-/// are meshed after the first conforming round.
+/// are meshed once the others stop gaining boundary points (mesh_polygons).
 constexpr double kDeferredAbove = 20000;
 
 bool large_polygon(const Scene& scene, const ConformingBoundary& cb, int p,
@@ -102,24 +102,31 @@ Mesh mesh_polygons(const Scene& scene, ConformingBoundary& cb,
     return std::size_t(p) < constraints.size() ? constraints[std::size_t(p)] : none;
   };
   std::vector<PolygonCdtOutput> parts(n);
-  // The largest polygons wait for the first round: they are meshed once
-  // with the points their neighbours put on shared edges, instead of again
-  // for them (a floor under 3,000 boxes took 1.1-1.8 s a round, on one core).
+  // The largest polygons wait until the others stop gaining boundary
+  // points: then they are meshed once, with every point their neighbours
+  // put on shared edges, and the neighbours only take the points they put
+  // back, unrefined. Meshed with the others, a floor under 3,000 boxes was
+  // refined again in each round its walls gained points (two or three
+  // times an adaptive pass, 0.7-1.2 s each, on one core).
   std::vector<int> todo, deferred;
   for (std::size_t p = 0; p < n; ++p)
     (large_polygon(scene, cb, int(p), constraints_of(int(p)), opt) ? deferred : todo).push_back(int(p));
-  if (todo.empty()) todo.swap(deferred);
-  int rounds = 0;
+  int rounds = 0, last_refining = opt.refining_rounds;
   Progress progress(opt.stage, n);
-  while (!todo.empty()) {
+  while (!todo.empty() || !deferred.empty()) {
     const bool refine = ++rounds <= opt.refining_rounds;
-    if (rounds > opt.refining_rounds + 2)  // a round without refinement adds no point
+    if (todo.empty()) {
+      todo.swap(deferred);
+      last_refining = std::max(last_refining, rounds);
+    }
+    if (rounds > last_refining + 2)  // a round without refinement adds no point
       throw RunError(fmt::format("meshing did not conform ({} polygons still gaining boundary points, "
                                  "first {})", todo.size(), todo.front()));
     tbb::parallel_for(std::size_t(0), todo.size(), [&](std::size_t k) {
       const std::size_t p = std::size_t(todo[k]);
       // A polygon not meshed yet (a deferred one) is meshed from nothing,
-      // whatever the round: it has no earlier mesh to take points into.
+      // refined, whatever the round: it has no earlier mesh to take points
+      // into.
       const bool first = parts[p].triangles.empty(), from_nothing = refine || first;
       const PolygonCdtOutput previous = from_nothing ? PolygonCdtOutput{} : std::move(parts[p]);
       parts[p] = mesh_one(scene, cb, todo[k], constraints_of(todo[k]), opt, from_nothing ? nullptr : &previous);
@@ -135,9 +142,9 @@ Mesh mesh_polygons(const Scene& scene, ConformingBoundary& cb,
       for (const Vec3& s : parts[std::size_t(p)].boundary_steiner)
         for (int q : cb.add_point(s))
           if (q != p) again.insert(q);
-    again.insert(deferred.begin(), deferred.end());
-    deferred.clear();
-    todo.assign(again.begin(), again.end());
+    todo.clear();
+    for (int q : again)  // a deferred polygon's first mesh takes them all
+      if (!parts[std::size_t(q)].triangles.empty()) todo.push_back(q);
   }
   progress.done();
   for (std::size_t p = 0; p < n; ++p)

@@ -68,12 +68,13 @@ TEST(UniformMesher, TJunctionSceneIsConforming) { expect_conforming_mesh(t_junct
 
 TEST(UniformMesher, ALargePolygonMeshedAfterItsNeighboursStillConforms) {
   // At this edge the long quad expects some 24,000 vertices, past the size
-  // from which a polygon waits for the first conforming round (its
-  // neighbours, half its area, do not): it then takes their points on the
-  // shared edges once, and the mesh must still be a conforming partition.
+  // from which a polygon waits until the others stop gaining boundary
+  // points (its neighbours, half its area, do not wait): it then takes
+  // their points on the shared edges once, they take its own, and the mesh
+  // must still be a conforming partition.
   expect_conforming_mesh(t_junction_scene(), 0.014);
-  // Also when only the first round refines: the deferred polygon, meshed in
-  // the second, is still meshed (and refined) from nothing.
+  // Also when only the first round refines: the deferred polygon, meshed
+  // after it, is still meshed (and refined to the bound) from nothing.
   expect_conforming_mesh(t_junction_scene(), 0.014, 1);
 }
 
