@@ -53,6 +53,7 @@
 #include <array>
 #include <atomic>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <mutex>
 #include <span>
@@ -93,13 +94,20 @@ struct Link {
 };
 
 /// One source element as a leaf's centroid gathers it in the sweeps, with
-/// its link's visibility V folded in: the source sends R F V + g . M V. In
-/// float: 24 bytes instead of a Link's 32 (there are tens of millions; the
-/// factors' closure in a room moves by 1e-7).
+/// its link's visibility V folded in: the source (Node::id) sends R F V.
+/// In float, the source by index: 8 bytes (there are tens of millions; the
+/// factors' closure in a room moves by 1e-7 in float).
 struct FlatLink {
-  const Node* source;
-  float factor;   // unoccluded factor from the leaf's centroid, times V
-  Moment moment;  // the factor's first moment over the source, times V (zero: no slope to read)
+  std::uint32_t source;
+  float factor;  // unoccluded factor from the leaf's centroid, times V
+};
+
+/// The same for a source whose radiosity slope the leaf reads: it sends
+/// R F V + g . M V (sent). 16 bytes.
+struct SlopedLink {
+  std::uint32_t source;
+  float factor;
+  Moment moment;  // the factor's first moment over the source, times V
 };
 
 struct Node {
@@ -120,6 +128,8 @@ struct Node {
   RgbD next;              // Jacobi scratch
   std::vector<Link> links;  // as refined: to this element, from sources at any level
   std::vector<FlatLink> flat;  // leaves: own and ancestors' links, factors from here
+  std::vector<SlopedLink> sloped;  // leaves: those of them that read a slope
+  std::uint32_t id = 0;            // index in Hierarchy::all
   /// Links from clusters far enough to stand for all their members, with
   /// the visibility their rays found.
   std::vector<std::pair<const Cluster*, double>> cluster_links;
@@ -569,6 +579,8 @@ struct Hierarchy {
     all.clear();
     leaves.clear();
     for (auto& r : roots) visit(*r, [&](Node& n) { all.push_back(&n); });
+    if (all.size() > std::numeric_limits<std::uint32_t>::max()) throw RunError("too many elements to index");
+    for (std::size_t i = 0; i < all.size(); ++i) all[i]->id = std::uint32_t(i);
     for (Node* n : all)
       if (n->leaf()) leaves.push_back(n);
   }
@@ -762,19 +774,24 @@ void source_terms(const Context& c, const Vec3& x, const Vec3& n, const Node& so
 /// leaves let theirs go.
 void flatten(const Context& c, Hierarchy& h) {
   for (Node* n : h.all)
-    if (!n->leaf()) std::vector<FlatLink>().swap(n->flat);
+    if (!n->leaf()) {
+      std::vector<FlatLink>().swap(n->flat);
+      std::vector<SlopedLink>().swap(n->sloped);
+    }
   Progress progress(fmt::format("hierarchical leaf links (round {})", c.round + 1), h.leaves.size());
   tbb::parallel_for(std::size_t(0), h.leaves.size(), [&](std::size_t i) {
     Node& leaf = *h.leaves[i];
     progress.advance();
     leaf.flat.clear();
+    leaf.sloped.clear();
     for (const Node* n = &leaf; n; n = n->parent)
       for (const Link& l : n->links) {
         if (!(l.visibility > 0)) continue;
         source_terms(c, leaf.centroid, c.normal(leaf), *l.source, false, n == &leaf ? l.factor : -1.0,
                      [&](const Node& s, double f, const Moment& m, double) {
-                       const float v = l.visibility;
-                       leaf.flat.push_back({&s, float(f * double(v)), {m[0] * v, m[1] * v}});
+                       const float v = l.visibility, fv = float(f * double(v));
+                       if (m[0] == 0 && m[1] == 0) leaf.flat.push_back({s.id, fv});
+                       else leaf.sloped.push_back({s.id, fv, {m[0] * v, m[1] * v}});
                      });
       }
   });
@@ -810,7 +827,8 @@ void gather(const Context& c, Hierarchy& h) {
   tbb::parallel_for(std::size_t(0), h.leaves.size(), [&](std::size_t i) {
     Node& n = *h.leaves[i];
     RgbD g = gather_clusters(n, n.centroid, c.normal(n));
-    for (const FlatLink& l : n.flat) g += sent(*l.source, l.factor, l.moment);
+    for (const FlatLink& l : n.flat) g += h.all[l.source]->reflected * double(l.factor);
+    for (const SlopedLink& l : n.sloped) g += sent(*h.all[l.source], double(l.factor), l.moment);
     n.indirect = g;
     n.next = n.rho * (n.direct + g);
   });
@@ -1099,10 +1117,10 @@ void link(Context& c, Hierarchy& h) {
   h.collect();
   flatten(c, h);
   if (log_level() >= LogLevel::debug) {
-    std::size_t flat = 0;
-    for (Node* n : h.leaves) flat += n->flat.size();
-    log_debug("hierarchical round {}: {} elements, {} leaves, {} leaf links", c.round + 1, h.all.size(),
-              h.leaves.size(), flat);
+    std::size_t flat = 0, sloped = 0;
+    for (Node* n : h.leaves) flat += n->flat.size(), sloped += n->sloped.size();
+    log_debug("hierarchical round {}: {} elements, {} leaves, {} leaf links ({} reading a slope)", c.round + 1,
+              h.all.size(), h.leaves.size(), flat + sloped, sloped);
   }
 }
 
