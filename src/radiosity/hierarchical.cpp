@@ -782,18 +782,25 @@ void flatten(const Context& c, Hierarchy& h) {
   tbb::parallel_for(std::size_t(0), h.leaves.size(), [&](std::size_t i) {
     Node& leaf = *h.leaves[i];
     progress.advance();
-    leaf.flat.clear();
-    leaf.sloped.clear();
+    // Gathered in scratch lists, then copied at their exact size: grown in
+    // place, the lists held half as much again as they used (1,000 box
+    // polygons: 306 MB for 212).
+    thread_local std::vector<FlatLink> flat;
+    thread_local std::vector<SlopedLink> sloped;
+    flat.clear();
+    sloped.clear();
     for (const Node* n = &leaf; n; n = n->parent)
       for (const Link& l : n->links) {
         if (!(l.visibility > 0)) continue;
         source_terms(c, leaf.centroid, c.normal(leaf), *l.source, false, n == &leaf ? l.factor : -1.0,
                      [&](const Node& s, double f, const Moment& m, double) {
                        const float v = l.visibility, fv = float(f * double(v));
-                       if (m[0] == 0 && m[1] == 0) leaf.flat.push_back({s.id, fv});
-                       else leaf.sloped.push_back({s.id, fv, {m[0] * v, m[1] * v}});
+                       if (m[0] == 0 && m[1] == 0) flat.push_back({s.id, fv});
+                       else sloped.push_back({s.id, fv, {m[0] * v, m[1] * v}});
                      });
       }
+    leaf.flat = std::vector<FlatLink>(flat.begin(), flat.end());
+    leaf.sloped = std::vector<SlopedLink>(sloped.begin(), sloped.end());
   });
   progress.done();
 }
