@@ -10,6 +10,7 @@
 #include <tbb/global_control.h>
 
 #include "pipeline/pipeline.h"
+#include "radiosity/form_factor.h"
 #include "scene/obj_loader.h"
 #include "support/ratchet.h"
 #include "support/run.h"
@@ -122,6 +123,70 @@ TEST_P(Bounces, AHugeCountStopsWhenNothingIsLeftToBounce) {
 INSTANTIATE_TEST_SUITE_P(Solvers, Bounces,
                          ::testing::Values(SolverMethod::hierarchical, SolverMethod::shooting),
                          [](const auto& info) { return solver_name(info.param); });
+
+// One bounce onto a wall, against quadrature: a small light above a floor
+// and a wall standing clear of it, facing the floor; nothing blocks. With
+// one bounce the wall's indirect irradiance is the floor's reflected direct
+// light, and the floor's direct light at any point is the light's exact
+// point factor: a midpoint rule over the floor (160 x 160, its kernel
+// smooth: the wall is 0.7 from the floor at the nearest) gives the truth at
+// each wall vertex. The wall's display mesh is much finer than its solution
+// elements, so most of its vertices have their indirect light interpolated
+// within their element rather than gathered: this holds both. Gathered at
+// every vertex: mean error 0.19 %, worst 0.40 %; interpolated where the
+// element passes its test: 0.25 % and 1.0 %, inside the interpolation's
+// 2 % tolerance.
+TEST(Solver, OneBounceOntoAWallMatchesQuadratureAtItsVertices) {
+  SceneBuilder sb;
+  const float le = 20.0f, rho_floor = 0.5f, rho_wall = 0.5f;
+  const int light = sb.material("light", {0, 0, 0}, {le, le, le});
+  const int floor = sb.material("floor", {rho_floor, rho_floor, rho_floor});
+  const int wall = sb.material("wall", {rho_wall, rho_wall, rho_wall});
+  sb.quad({-0.25, -0.25, 2}, {-0.25, 0.25, 2}, {0.25, 0.25, 2}, {0.25, -0.25, 2}, light);  // facing -z
+  sb.quad({-2, -2, 0}, {2, -2, 0}, {2, 2, 0}, {-2, 2, 0}, floor);                        // facing +z
+  sb.quad({2.5, -2, 0.5}, {2.5, -2, 2.5}, {2.5, 2, 2.5}, {2.5, 2, 0.5}, wall);           // facing -x
+  const Scene scene = sb.build();
+  MeshCommandOptions o = options(0.06);
+  o.solver.bounces = 1;
+  const LitScene lit = run_mesh_stage(scene, o);
+
+  const double e_light = double(le) * kPi;
+  const auto& lamp = scene.polygons[0].vertices;
+  const int n = 160;
+  const double h = 4.0 / n;
+  std::vector<std::pair<Vec3, double>> floor_points;  // point, reflected power rho H A
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      const Vec3 y{-2 + (i + 0.5) * h, -2 + (j + 0.5) * h, 0};
+      floor_points.push_back({y, double(rho_floor) * e_light * point_polygon_form_factor(y, {0, 0, 1}, lamp) * h * h});
+    }
+  const Vec3 nw{-1, 0, 0};
+  double worst = 0, sum = 0;
+  int checked = 0, wall_vertices = 0;
+  for (std::size_t v = 0; v < lit.mesh.vertex_count(); ++v) {
+    if (lit.mesh.vertex_polygon[v] != 2) continue;
+    if (++wall_vertices % 7) continue;
+    const Vec3& x = lit.mesh.positions[v];
+    double truth = 0;
+    for (const auto& [y, power] : floor_points) {
+      const Vec3 d = y - x;
+      const double r2 = dot(d, d);
+      truth += power * dot(nw, d) * -d.z / (kPi * r2 * r2);  // cos at the wall, cos at the floor, / r^2
+    }
+    const double direct = e_light * point_front_form_factor(x, nw, lamp, {0, 0, -1});
+    const double indirect = double(lit.mesh.radiosity[v].g) / double(rho_wall) - direct;
+    const double error = std::abs(indirect - truth) / truth;
+    worst = std::max(worst, error);
+    sum += error;
+    ++checked;
+  }
+  ASSERT_GT(checked, 100);
+  std::printf("[ one bounce ] %d wall vertices checked: mean error %.4f, worst %.4f; %zu vertices interpolated\n",
+              checked, sum / checked, worst, lit.solve.interpolated_vertices);
+  EXPECT_LT(sum / checked, 0.005);
+  EXPECT_LT(worst, 0.02);
+  EXPECT_GT(lit.solve.interpolated_vertices, std::size_t(wall_vertices / 2));
+}
 
 class EnergyBalance : public ::testing::TestWithParam<SolverMethod> {};
 

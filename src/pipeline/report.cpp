@@ -56,7 +56,7 @@ void write_report(const std::string& path, const ReportInput& in) {
               {"absorbed_rgb", rgb(s.absorbed)}, {"escaped_rgb", rgb(s.escaped)},
               {"form_factor_matrix_stored", s.matrix_stored}, {"solution_elements", s.elements},
               {"links", s.links}, {"cluster_links", s.cluster_links}, {"clusters", s.clusters},
-              {"hierarchy_nodes", s.nodes}};
+              {"hierarchy_nodes", s.nodes}, {"interpolated_vertices", s.interpolated_vertices}};
     const DiscontinuityStats& d = lit->discontinuities;
     counts["discontinuities"] = {{"d0", d.traced[0]}, {"d1", d.traced[1]}, {"d2", d.traced[2]},
                                  {"arrangement_edges", {{"d0", d.arrangement_edges[0]},

@@ -55,6 +55,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <mutex>
 #include <span>
 #include <unordered_map>
@@ -861,19 +862,26 @@ int solve(const Context& c, Hierarchy& h, int sweeps, double stop, double& last_
   return done;
 }
 
+/// The barycentric coordinates of x in n's triangle, in the plane of normal
+/// `normal` (all zero for a degenerate triangle).
+std::array<double, 3> barycentric(const Node& n, const Vec3& x, const Vec3& normal) {
+  const double twice = dot(cross(n.corner[1] - n.corner[0], n.corner[2] - n.corner[0]), normal);
+  std::array<double, 3> b{};
+  if (twice == 0) return b;
+  for (std::size_t k = 0; k < 3; ++k) {
+    const Vec3& a = n.corner[(k + 1) % 3];
+    const Vec3& e = n.corner[(k + 2) % 3];
+    b[k] = dot(cross(e - a, x - a), normal) / twice;
+  }
+  return b;
+}
+
 /// The leaf whose triangle holds x (the nearest, for points on edges).
 const Node* locate(const Hierarchy& h, int polygon, const Vec3& x, const Vec3& normal) {
   auto score = [&](const Node& n) {
     // Smallest barycentric coordinate, in the polygon's plane.
-    double worst = HUGE_VAL;
-    const double twice = dot(cross(n.corner[1] - n.corner[0], n.corner[2] - n.corner[0]), normal);
-    if (twice == 0) return -HUGE_VAL;
-    for (int k = 0; k < 3; ++k) {
-      const Vec3& a = n.corner[std::size_t((k + 1) % 3)];
-      const Vec3& b = n.corner[std::size_t((k + 2) % 3)];
-      worst = std::min(worst, dot(cross(b - a, x - a), normal) / twice);
-    }
-    return worst;
+    const std::array<double, 3> b = barycentric(n, x, normal);
+    return b == std::array<double, 3>{} ? -HUGE_VAL : std::min({b[0], b[1], b[2]});
   };
   const Node* best = nullptr;
   double best_score = -HUGE_VAL;
@@ -1276,13 +1284,20 @@ RgbD gather_point(const Context& c, const Node& leaf, const Vec3& nrm, Vec3 x, s
   return from_clusters + visible_sum(c, x, nrm, terms, id);
 }
 
-/// The display vertices (as indices into `at`, their gathering points) in
-/// the hierarchy's order of the leaves holding them, each with its leaf
-/// (vertices outside every leaf dropped). A leaf's vertices gather through
-/// the same links, so taken together their sources stay in cache (1,000
-/// box polygons: the display gather 10.7 -> 9.9 s).
-std::vector<std::pair<const Node*, std::size_t>> vertices_by_leaf(const Context& c, const Hierarchy& h,
-                                                                  const Mesh& mesh, std::span<const Vec3> at) {
+/// The display vertices of one leaf: [begin, end) of vertices_by_leaf's
+/// order.
+struct LeafRun {
+  const Node* leaf;
+  std::size_t begin, end;
+};
+
+/// The display vertices (indices into `at`, their gathering points) in the
+/// hierarchy's order of the leaves holding them, and the run of each leaf's
+/// vertices in that order (vertices outside every leaf dropped). A leaf's
+/// vertices gather through the same links, so taken together their sources
+/// stay in cache (1,000 box polygons: the display gather 10.7 -> 9.9 s).
+std::vector<LeafRun> vertices_by_leaf(const Context& c, const Hierarchy& h, const Mesh& mesh,
+                                      std::span<const Vec3> at, std::vector<std::size_t>& order) {
   std::vector<const Node*> leaf(mesh.vertex_count());
   tbb::parallel_for(std::size_t(0), mesh.vertex_count(), [&](std::size_t v) {
     const int p = mesh.vertex_polygon[v];
@@ -1294,28 +1309,124 @@ std::vector<std::pair<const Node*, std::size_t>> vertices_by_leaf(const Context&
   for (std::size_t v = 0; v < leaf.size(); ++v)
     if (leaf[v]) keyed.emplace_back(rank.at(leaf[v]), v);
   std::sort(keyed.begin(), keyed.end());
-  std::vector<std::pair<const Node*, std::size_t>> out;
-  out.reserve(keyed.size());
-  for (const auto& [r, v] : keyed) out.emplace_back(h.leaves[r], v);
-  return out;
+  order.clear();
+  std::vector<LeafRun> runs;
+  for (std::size_t i = 0; i < keyed.size(); ++i) {
+    if (i == 0 || keyed[i].first != keyed[i - 1].first) runs.push_back({h.leaves[keyed[i].first], i, i});
+    order.push_back(keyed[i].second);
+    ++runs.back().end;
+  }
+  return runs;
 }
 
-/// The indirect irradiance of every display vertex, a point value each (the
-/// display mesh is graded toward contact lines, where it varies fastest).
-/// Each value depends on its vertex alone, not on the order or the threads.
-std::vector<RgbD> display_gather(const Context& c, const Hierarchy& h, const Mesh& mesh) {
+/// A leaf holding at least this many display vertices first tries to
+/// interpolate them from the seven gathers of smooth_samples (on a room of
+/// boxes half the display vertices lie in leaves holding more than ten).
+constexpr std::size_t kInterpolatedFrom = 8;
+
+/// The largest interpolation error accepted, per channel, as a fraction of
+/// the mean of the leaf's corner samples. About the noise of a point's own
+/// gather (two gathers at one point with different rays differ by 1 % in
+/// the median, 3 % at the 90th percentile), so that interpolated light is
+/// no rougher than gathered light: on 1,000 box polygons a third of the
+/// vertices are interpolated, and the lit mesh's mean difference from a
+/// gather with 16 times the rays goes from 0.647 to 0.663 %.
+constexpr double kInterpolationTolerance = 0.02;
+
+/// The leaf's indirect irradiance at its corners and edge midpoints (the
+/// nodes of a quadratic element: corner k, then the midpoint of edge k,
+/// k + 1), where it is smooth enough to interpolate linearly on the four
+/// triangles they make; else nothing. The test is the hierarchical-basis
+/// estimate (Bank & Smith 1993, "A posteriori error estimates based on
+/// hierarchical bases"): a midpoint's departure from its edge's linear
+/// value is four times the fine interpolant's error for a quadratic field;
+/// the centroid, gathered too, is compared with the fine interpolant
+/// directly, so that a dip inside the leaf that no edge sees still counts.
+/// The seven gathers draw the same points on each source (common random
+/// numbers): their differences, which the test reads, are then those of
+/// the light, not of the rays. Where indirect light is smooth across the
+/// leaf (the open floor of a room) its vertices share seven gathers
+/// instead of one each: Ward, Rubinstein & Clear's irradiance caching
+/// (1988, "A ray tracing solution for diffuse interreflection"), with the
+/// leaf's own error estimate in place of their distance heuristic.
+std::optional<std::array<RgbD, 6>> smooth_samples(const Context& c, const Node& leaf, const Vec3& nrm) {
+  const std::uint64_t seed = hash_ids(leaf.key, 0x1e2f);
+  const auto& p = leaf.corner;
+  std::array<RgbD, 6> g;
+  for (std::size_t k = 0; k < 3; ++k) g[k] = gather_point(c, leaf, nrm, p[k], seed);
+  // Relative to the corners' mean: the midpoints and the centre are tested
+  // as they come, so that a leaf whose light is not smooth stops early.
+  const RgbD scale = (g[0] + g[1] + g[2]) * (kInterpolationTolerance / 3);
+  auto within = [&](const RgbD& e) {
+    return std::abs(e.r) <= scale.r && std::abs(e.g) <= scale.g && std::abs(e.b) <= scale.b;
+  };
+  for (std::size_t k = 0; k < 3; ++k) {
+    g[k + 3] = gather_point(c, leaf, nrm, (p[k] + p[(k + 1) % 3]) * 0.5, seed);
+    if (!within((g[k + 3] - (g[k] + g[(k + 1) % 3]) * 0.5) * 0.25)) return std::nullopt;
+  }
+  const RgbD centre = gather_point(c, leaf, nrm, leaf.centroid, seed);
+  if (!within(centre - (g[3] + g[4] + g[5]) / 3.0)) return std::nullopt;
+  return g;
+}
+
+/// The linear interpolant on the four triangles of the leaf's corners and
+/// edge midpoints (smooth_samples' order) at the barycentric coordinates b,
+/// clamped to the leaf: a convex combination of the samples, so never
+/// negative.
+RgbD interpolate(const std::array<RgbD, 6>& g, std::array<double, 3> b) {
+  double sum = 0;
+  for (double& x : b) sum += (x = std::clamp(x, 0.0, 1.0));
+  if (!(sum > 0)) return g[0];
+  for (double& x : b) x /= sum;
+  for (std::size_t k = 0; k < 3; ++k) {
+    const std::size_t k1 = (k + 1) % 3, k2 = (k + 2) % 3;
+    // The corner triangle of k and the midpoints of its two edges.
+    if (b[k] >= 0.5) return g[k] * (2 * b[k] - 1) + g[k + 3] * (2 * b[k1]) + g[k2 + 3] * (2 * b[k2]);
+  }
+  // The middle triangle: the midpoint of edge k, k + 1 faces corner k + 2.
+  return g[3] * (1 - 2 * b[2]) + g[4] * (1 - 2 * b[0]) + g[5] * (1 - 2 * b[1]);
+}
+
+/// The indirect irradiance of one leaf's display vertices: interpolated
+/// where the leaf holds many and the light is smooth across it
+/// (smooth_samples), else a gather at each. A leaf holding a vertex of a
+/// contact line (a copy on one side of a D0 edge) gathers at each: the
+/// light is discontinuous there. Returns the vertices interpolated.
+std::size_t gather_leaf(const Context& c, const Mesh& mesh, const LeafRun& run, std::span<const std::size_t> order,
+                        std::span<const Vec3> at, std::vector<RgbD>& indirect) {
+  const Node& leaf = *run.leaf;
+  const Vec3& nrm = c.normal(leaf);
+  const auto vertices = order.subspan(run.begin, run.end - run.begin);
+  const bool on_contact_line =
+      std::any_of(vertices.begin(), vertices.end(), [&](std::size_t v) { return mesh.side_of(v) != Vec3{}; });
+  if (vertices.size() >= kInterpolatedFrom && !on_contact_line)
+    if (const auto g = smooth_samples(c, leaf, nrm)) {
+      for (std::size_t v : vertices) indirect[v] = interpolate(*g, barycentric(leaf, at[v], nrm));
+      return vertices.size();
+    }
+  for (std::size_t v : vertices) indirect[v] = gather_point(c, leaf, nrm, at[v], v);
+  return 0;
+}
+
+/// The indirect irradiance of every display vertex (the display mesh is
+/// graded toward contact lines, where it varies fastest), leaf by leaf
+/// (gather_leaf). Each value depends on its leaf and vertex alone, not on
+/// the order or the threads.
+std::vector<RgbD> display_gather(const Context& c, const Hierarchy& h, const Mesh& mesh, SolveResult& out) {
   std::vector<RgbD> indirect(mesh.vertex_count());
   std::vector<Vec3> at(mesh.vertex_count());
   for (std::size_t v = 0; v < at.size(); ++v)
     at[v] = mesh.positions[v] + mesh.side_of(v) * SceneTolerances::of(c.scene).side_offset;
-  const auto order = vertices_by_leaf(c, h, mesh, at);
+  std::vector<std::size_t> order;
+  const std::vector<LeafRun> runs = vertices_by_leaf(c, h, mesh, at, order);
   Progress progress("hierarchical display gather", order.size());
-  tbb::parallel_for(std::size_t(0), order.size(), [&](std::size_t i) {
-    const auto [leaf, v] = order[i];
-    indirect[v] = gather_point(c, *leaf, c.normal(*leaf), at[v], v);
-    progress.advance();
+  std::atomic<std::size_t> interpolated{0};
+  tbb::parallel_for(std::size_t(0), runs.size(), [&](std::size_t i) {
+    interpolated.fetch_add(gather_leaf(c, mesh, runs[i], order, at, indirect), std::memory_order_relaxed);
+    progress.advance(runs[i].end - runs[i].begin);
   });
   progress.done();
+  out.interpolated_vertices = interpolated.load();
   return indirect;
 }
 
@@ -1388,7 +1499,7 @@ SolveResult solve_hierarchical(const Scene& scene, Mesh& mesh, const Visibility&
   }
   out.residual = power > 0 && rounds > 0 ? residual / power : 0.0;
 
-  std::vector<RgbD> indirect = rounds > 0 ? display_gather(c, h, mesh) : std::vector<RgbD>(mesh.vertex_count());
+  std::vector<RgbD> indirect = rounds > 0 ? display_gather(c, h, mesh, out) : std::vector<RgbD>(mesh.vertex_count());
   write_radiosity(scene, mesh, direct_vertex, indirect);
   account_energy(c, h, out);
   out.nodes = c.nodes.load();

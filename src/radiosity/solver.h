@@ -56,6 +56,9 @@ struct SolveResult {
   std::size_t cluster_links = 0;  // hierarchical: of those, links from clusters
   std::size_t clusters = 0;       // hierarchical: nodes of the volume hierarchy
   std::size_t nodes = 0;  // hierarchical: elements of every level
+  /// hierarchical: display vertices whose indirect light was interpolated
+  /// within their solution element instead of gathered at each
+  std::size_t interpolated_vertices = 0;
 };
 
 /// The one entry point of the solve: the indirect light on top of the exact
