@@ -340,12 +340,17 @@ class Builder {
   /// Marks the ends of every constrained edge, and of every D0 edge, in one
   /// pass over the edges (circulating around every vertex instead cost a
   /// third of the triangulation's own time on a floor of 10^5 vertices).
+  /// Each constrained edge's kind is recorded in the edges' order, which
+  /// emit_edges walks again (nothing changes the triangulation between):
+  /// the kind is a lookup in the constraint hierarchy, a fifth of the
+  /// output's cost on a floor of 400,000 vertices when done twice.
   void mark_constrained_vertices() {
     for (auto e = cdt_.finite_edges_begin(); e != cdt_.finite_edges_end(); ++e) {
       if (!cdt_.is_constrained(*e)) continue;
       const Vertex a = e->first->vertex(CDT::cw(e->second)), b = e->first->vertex(CDT::ccw(e->second));
       a->info().on_constraint = b->info().on_constraint = true;
-      if (edge_kind(a, b) == 0) a->info().on_d0 = b->info().on_d0 = true;
+      kinds_.push_back(edge_kind(a, b));
+      if (kinds_.back() == 0) a->info().on_d0 = b->info().on_d0 = true;
     }
   }
 
@@ -382,8 +387,9 @@ class Builder {
       if (!f->is_in_domain()) continue;
       std::array<int, 3> t;
       for (int k = 0; k < 3; ++k) {
-        const auto it = corner.find({&*f, k});
-        t[std::size_t(k)] = it != corner.end() ? it->second : f->vertex(k)->info().index;
+        const VertexInfo& v = f->vertex(k)->info();
+        const auto it = v.on_d0 ? corner.find({&*f, k}) : corner.end();  // only those split have copies
+        t[std::size_t(k)] = it != corner.end() ? it->second : v.index;
       }
       out_.triangles.push_back(t);
     }
@@ -430,12 +436,13 @@ class Builder {
   }
 
   void emit_edges() {
+    std::size_t next = 0;  // into kinds_, in the same order
     for (auto e = cdt_.finite_edges_begin(); e != cdt_.finite_edges_end(); ++e) {
       if (!cdt_.is_constrained(*e)) continue;
       const Face f = e->first;
       const Face g = f->neighbor(e->second);
       const Vertex a = f->vertex(CDT::cw(e->second)), b = f->vertex(CDT::ccw(e->second));
-      const std::uint8_t kind = edge_kind(a, b);
+      const std::uint8_t kind = kinds_[next++];
       if (kind != kBoundary) out_.constrained_edges.push_back({world(a), world(b), kind});
       // Steiner points on the boundary: new vertices on a constrained edge
       // with the domain on one side only.
@@ -463,6 +470,7 @@ class Builder {
   std::vector<std::vector<int>> edge_cells_;  // boundary edges (index into loop_) by hint cell
   bool truncated_ = false;
   std::map<CDT::Constraint_id, std::uint8_t> kind_;
+  std::vector<std::uint8_t> kinds_;  // of the constrained edges, in finite_edges order
   PolygonCdtOutput out_;
 };
 
