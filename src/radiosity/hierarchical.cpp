@@ -63,6 +63,7 @@
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
 
+#include "geometry/box_tree.h"
 #include "geometry/mesh.h"
 #include "geometry/mesh_locator.h"
 #include "geometry/polygon.h"
@@ -233,9 +234,15 @@ struct Context {
   /// Per polygon, the polygons whose planes it must not straddle: those
   /// touching it where it reaches across their plane (contact_polygons).
   std::vector<std::vector<int>> contacts{};
-  /// Per polygon, the other side of each of its contacts (either way round):
-  /// elements on their planes refine down to contact_edge.
+  /// Per polygon, the other side of each of its contacts (either way round,
+  /// ascending): elements on their planes refine down to contact_edge.
   std::vector<std::vector<int>> touching{};
+  /// Per polygon, box trees over the bounds of the polygons on its two
+  /// lists above (items: positions in the list). A floor under thousands of
+  /// boxes touches thousands of polygons, and each of its elements, as it
+  /// was made, split or linked, scanned them all: a sixth of the linking of
+  /// 9,842 box polygons.
+  std::vector<BoxTree> contact_trees{}, touching_trees{};
   double contact_edge = 0;
   // Direct-light quadrature: relative and absolute (W/m^2 times area)
   // tolerances, and the edge below which it stops bisecting.
@@ -312,14 +319,18 @@ void integrate_direct(const Context& c, Node& n, const RgbD* known) {
 /// `polygon`, within that polygon's bounds: the contact line runs there, and
 /// nowhere else along the plane (a box's side plane crosses the whole floor).
 bool on_contact_plane(const Context& c, int polygon, const Vec3& x) {
-  for (int other : c.touching[std::size_t(polygon)]) {
-    const ScenePolygon& o = c.scene.polygons[std::size_t(other)];
-    Bounds3 point;
-    point.extend(x);
-    if (o.bounds.overlaps(point, c.plane_tolerance) && std::abs(o.plane.signed_distance(x)) <= c.plane_tolerance)
-      return true;
-  }
-  return false;
+  const auto& touching = c.touching[std::size_t(polygon)];
+  Bounds3 point;
+  point.extend(x);
+  bool on = false;
+  c.touching_trees[std::size_t(polygon)].query(
+      [&](const Bounds3& b) { return b.overlaps(point, c.plane_tolerance); },
+      [&](int i) {
+        const ScenePolygon& o = c.scene.polygons[std::size_t(touching[std::size_t(i)])];
+        on = std::abs(o.plane.signed_distance(x)) <= c.plane_tolerance;
+        return !on;
+      });
+  return on;
 }
 
 /// Whether a corner of n lies on the plane of a polygon in contact with n's
@@ -367,12 +378,18 @@ constexpr double kCutScale = 8;
 /// light on either side is the same.
 const Plane* straddled_contact(const Context& c, const Node& n) {
   const Bounds3 box = bounds_of(n);
-  for (int other : c.contacts[std::size_t(n.polygon)]) {
-    const ScenePolygon& o = c.scene.polygons[std::size_t(other)];
-    if (n.longest > kCutScale * length(o.bounds.diagonal())) continue;
-    if (o.bounds.overlaps(box, c.plane_tolerance) && straddles(n.corner, o.plane, c.plane_tolerance)) return &o.plane;
-  }
-  return nullptr;
+  const auto& contacts = c.contacts[std::size_t(n.polygon)];
+  int first = -1;  // position in the list: the first that qualifies, whatever the tree's order
+  c.contact_trees[std::size_t(n.polygon)].query(
+      [&](const Bounds3& b) { return b.overlaps(box, c.plane_tolerance); },
+      [&](int i) {
+        const ScenePolygon& o = c.scene.polygons[std::size_t(contacts[std::size_t(i)])];
+        if ((first < 0 || i < first) && n.longest <= kCutScale * length(o.bounds.diagonal()) &&
+            straddles(n.corner, o.plane, c.plane_tolerance))
+          first = i;
+        return true;
+      });
+  return first < 0 ? nullptr : &c.scene.polygons[std::size_t(contacts[std::size_t(first)])].plane;
 }
 
 /// The triangle cut by the plane: the fans of its parts on either side
@@ -464,7 +481,7 @@ bool must_split(const Context& c, const Node& n, const Node& other) {
   if (!straddles(c, n, other)) return false;
   if (n.straddle_splittable) return true;
   const auto& contacts = c.contacts[std::size_t(n.polygon)];
-  if (std::find(contacts.begin(), contacts.end(), other.polygon) == contacts.end()) return false;
+  if (!std::binary_search(contacts.begin(), contacts.end(), other.polygon)) return false;
   // Only where the contact is (split cuts by the planes whose polygons'
   // bounds meet the element's, so it ends).
   return c.scene.polygons[std::size_t(other.polygon)].bounds.overlaps(bounds_of(n), c.plane_tolerance);
@@ -486,7 +503,7 @@ constexpr double kContactFactor = 0.02;
 bool across_contact(const Context& c, const Node& p, const Node& q) {
   if (!p.on_contact && !q.on_contact) return false;
   const auto& t = c.touching[std::size_t(p.polygon)];
-  return std::find(t.begin(), t.end(), q.polygon) != t.end();
+  return std::binary_search(t.begin(), t.end(), q.polygon);
 }
 
 void refine(Context& c, Node& p, Node& q, PairClass cls);
@@ -947,6 +964,10 @@ Contacts contact_polygons(const Scene& scene, const BoxTree& polygons, double to
       out.touching[b].push_back(a);
       out.touching[std::size_t(a)].push_back(int(b));
     }
+  for (auto& t : out.touching) {
+    std::sort(t.begin(), t.end());
+    t.erase(std::unique(t.begin(), t.end()), t.end());
+  }
   return out;
 }
 
@@ -992,6 +1013,16 @@ void set_tolerances(Context& c, double power) {
   Contacts contacts = contact_polygons(c.scene, c.pairs.polygon_tree(), SceneTolerances::of(c.scene).coincident);
   c.contacts = std::move(contacts.cut);
   c.touching = std::move(contacts.touching);
+  auto trees = [&](const std::vector<std::vector<int>>& lists, std::vector<BoxTree>& out) {
+    out.resize(lists.size());
+    tbb::parallel_for(std::size_t(0), lists.size(), [&](std::size_t p) {
+      std::vector<Bounds3> boxes;
+      for (int o : lists[p]) boxes.push_back(c.scene.polygons[std::size_t(o)].bounds);
+      out[p] = BoxTree(boxes);
+    });
+  };
+  trees(c.contacts, c.contact_trees);
+  trees(c.touching, c.touching_trees);
   // Along contacts, down to the display mesh's finest grading row.
   c.contact_edge = c.min_edge / 4;
 }
