@@ -70,9 +70,8 @@ struct Piece {
 /// Sutherland–Hodgman against one half-space. A crossing point is computed
 /// from the kept end of its edge, so an edge shared by two pieces of one
 /// occluder is cut at the same point whichever way each piece runs along it.
-std::vector<Vec3> clip(const std::vector<Vec3>& poly, const HalfSpace& h) {
-  std::vector<Vec3> out;
-  out.reserve(poly.size() + 2);
+void clip(const std::vector<Vec3>& poly, const HalfSpace& h, std::vector<Vec3>& out) {
+  out.clear();
   for (std::size_t i = 0, k = poly.size(); i < k; ++i) {
     const Vec3 &a = poly[i], &b = poly[(i + 1) % k];
     const double fa = h(a), fb = h(b);
@@ -83,7 +82,6 @@ std::vector<Vec3> clip(const std::vector<Vec3>& poly, const HalfSpace& h) {
     const double fi = a_in ? fa : fb, fo = a_in ? fb : fa;
     out.push_back(in + (off - in) * (fi / (fi - fo)));
   }
-  return out;
 }
 
 /// Everything fixed by (p, light): the clipping volume and the projection.
@@ -113,13 +111,20 @@ class Projector {
 
   /// The projection of a convex polygon (p-relative vertices); false when
   /// nothing of it with area is left between the planes over the light.
-  bool project(std::vector<Vec3> w, double area_tol, Piece& piece) const {
+  /// The clips take turns between two buffers of the thread's: a point under
+  /// thousands of occluders clipped each six times, and the allocations
+  /// were a sixth of the exact direct light's time.
+  bool project(const std::vector<Vec3>& polygon, double area_tol, Piece& piece) const {
+    thread_local std::vector<Vec3> a, b;
+    thread_local std::vector<Ik::Point_2> pts;
+    a = polygon;
     for (const HalfSpace& h : planes_) {
-      w = clip(w, h);
-      if (w.size() < 3) return false;
+      clip(a, h, b);
+      std::swap(a, b);
+      if (a.size() < 3) return false;
     }
-    std::vector<Ik::Point_2> pts;
-    pts.reserve(w.size());
+    const std::vector<Vec3>& w = a;
+    pts.clear();
     for (const Vec3& x : w) {
       const double depth = -dot(m_, x);  // >= tol after the clip, up to rounding
       if (!(depth > 0)) continue;
@@ -202,11 +207,11 @@ std::vector<Piece> project_occluders(const Scene& scene, const Vec3& p, int ligh
     if (o == light || o < 0 || std::size_t(o) >= scene.polygons.size()) continue;
     const ScenePolygon& occ = scene.polygons[std::size_t(o)];
     if (occ.vertices.size() < 3 || occ.area <= 0 || edge_on(occ, p, tol)) continue;
-    std::vector<Vec3> w;
-    w.reserve(occ.vertices.size());
+    thread_local std::vector<Vec3> w;
+    w.clear();
     for (const Vec3& v : occ.vertices) w.push_back(v - p);
     if (is_convex(occ, tol)) {
-      if (proj.project(std::move(w), area_tol, piece)) pieces.push_back(piece);
+      if (proj.project(w, area_tol, piece)) pieces.push_back(piece);
       continue;
     }
     // A non-convex occluder goes in as triangles: each projects convex, and
@@ -346,9 +351,8 @@ VisibleLight subtract(const std::vector<ExactPolygon>& blockers, const std::vect
 /// Keeps the part of a convex loop left of the line a -> b (Sutherland &
 /// Hodgman 1974, in double: the loops are convex, so a crossing rounds by
 /// an ulp and nothing flips).
-std::vector<Vec2> clip_left(const std::vector<Vec2>& loop, const Vec2& a, const Vec2& b) {
-  std::vector<Vec2> out;
-  out.reserve(loop.size() + 1);
+void clip_left(const std::vector<Vec2>& loop, const Vec2& a, const Vec2& b, std::vector<Vec2>& out) {
+  out.clear();
   const Vec2 d = b - a;
   auto side = [&](const Vec2& q) { return d.x * (q.y - a.y) - d.y * (q.x - a.x); };
   for (std::size_t i = 0, k = loop.size(); i < k; ++i) {
@@ -357,7 +361,6 @@ std::vector<Vec2> clip_left(const std::vector<Vec2>& loop, const Vec2& a, const 
     if (fs >= 0) out.push_back(s);
     if ((fs >= 0) != (fe >= 0)) out.push_back(s + (e - s) * (fs / (fs - fe)));
   }
-  return out;
 }
 
 /// A convex part of the visible light, with its bounding box.
@@ -378,11 +381,13 @@ Fragment make_fragment(std::vector<Vec2> loop) {
 /// tile fragment minus piece. Parts with no more area than `sliver` (the
 /// rounding along a shared edge) are dropped.
 void add_outside(std::vector<Vec2> loop, const std::vector<Vec2>& piece, double sliver, std::vector<Fragment>& out) {
+  thread_local std::vector<Vec2> outside, inside;  // clipped into the thread's buffers; kept parts copied out
   for (std::size_t i = 0, k = piece.size(); i < k; ++i) {
     const Vec2 &a = piece[i], &b = piece[(i + 1) % k];
-    std::vector<Vec2> outside = clip_left(loop, b, a);
-    if (outside.size() >= 3 && std::abs(signed_area(outside)) > sliver) out.push_back(make_fragment(std::move(outside)));
-    loop = clip_left(loop, a, b);
+    clip_left(loop, b, a, outside);
+    if (outside.size() >= 3 && std::abs(signed_area(outside)) > sliver) out.push_back(make_fragment(outside));
+    clip_left(loop, a, b, inside);
+    std::swap(loop, inside);
     if (loop.size() < 3 || std::abs(signed_area(loop)) <= sliver) return;
   }
 }
