@@ -458,9 +458,10 @@ bool occludable(const Context& c, const Node& p, const Node& q, PairClass cls) {
 }
 
 /// Kernel-weighted fraction of rays between random points of p and q that
-/// get through; 1 where nothing may block.
-double visibility(const Context& c, const Node& p, const Node& q, PairClass cls) {
-  if (!occludable(c, p, q, cls)) return 1.0;
+/// get through (seeded by the pair: the same whenever it is asked); 1 where
+/// nothing may block.
+double visibility(const Context& c, const Node& p, const Node& q, bool may_block) {
+  if (!may_block) return 1.0;
   Rng rng(hash_ids(p.key, q.key, 0x715));
   return weighted_visibility(
       c.vis, [&](Rng& r) { return random_point(p, r); }, c.normal(p), [&](Rng& r) { return random_point(q, r); },
@@ -545,14 +546,16 @@ void refine(Context& c, Node& p, Node& q, PairClass cls) {
   }
   if (!(f > 0)) return;
   if (f > kContactFactor && across_contact(c, p, q) && split_larger(c, p, q, cls)) return;
-  const double v = visibility(c, p, q, cls);
   // The error is the whole power the link could carry, visible or not: a
   // few rays that all hit an occluder do not prove the pair hidden, and
   // accepting such links darkens everything they feed (4 % of the Cornell
-  // box's first bounce at 4 rays).
+  // box's first bounce at 4 rays). So the visibility is needed only once the
+  // link is accepted: a pair refined further casts no rays (it did, and
+  // tested its capsule twice; 3,001 box polygons: linking 6.5 -> 6.0 s).
   const double error = mean(p.rho) * mean(q.reflected) * f * p.area;
   if (error > c.epsilon_power && split_larger(c, p, q, cls)) return;
-  p.links.push_back({&q, f, float(v), occludable(c, p, q, cls)});
+  const bool may_block = occludable(c, p, q, cls);
+  p.links.push_back({&q, f, float(visibility(c, p, q, may_block)), may_block});
 }
 
 template <class F>
