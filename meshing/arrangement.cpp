@@ -9,11 +9,15 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
+#include <cstdint>
 #include <iterator>
 #include <map>
 #include <numeric>
 #include <set>
+#include <unordered_map>
 
+#include "geometry/box_tree.h"
 #include "geometry/polygon.h"
 
 namespace penumbra {
@@ -62,20 +66,41 @@ std::vector<Traits::Curve_2> make_curves(std::span<const Vec2> boundary,
   return curves;
 }
 
-/// Snaps points to earlier points (corners first) within tol.
+/// Snaps points to earlier points (corners first) within tol: to the first
+/// one inserted, found through a grid of cells tol wide (the points within
+/// tol lie in the 3 x 3 cells around; a scan of every earlier point made a
+/// floor under 50,000 box polygons, with some 10^5 trace ends, take 80 s).
 class Welder {
  public:
-  explicit Welder(double tol) : tol_(tol) {}
+  explicit Welder(double tol) : tol_(tol), cell_(tol > 0 ? tol : 1) {}
   Vec2 operator()(const Vec2& p) {
-    for (const Vec2& q : points_)
-      if (length(p - q) <= tol_) return q;
+    const std::int64_t cx = coordinate(p.x), cy = coordinate(p.y);
+    std::size_t first = points_.size();
+    for (std::int64_t dx = -1; dx <= 1; ++dx)
+      for (std::int64_t dy = -1; dy <= 1; ++dy) {
+        const auto it = cells_.find(key(cx + dx, cy + dy));
+        if (it == cells_.end()) continue;
+        for (std::size_t i : it->second)
+          if (i < first && length(p - points_[i]) <= tol_) first = i;
+      }
+    if (first < points_.size()) return points_[first];
+    cells_[key(cx, cy)].push_back(points_.size());
     points_.push_back(p);
     return p;
   }
 
  private:
-  double tol_;
+  std::int64_t coordinate(double v) const {
+    // Clamped far inside int64's range: neighbours' keys never overflow.
+    return std::int64_t(std::clamp(std::floor(v / cell_), -4e18, 4e18));
+  }
+  /// Cells that share a key share a list; the distance test keeps them apart.
+  static std::uint64_t key(std::int64_t x, std::int64_t y) {
+    return std::uint64_t(x) * 0x9E3779B97F4A7C15ull ^ std::uint64_t(y);
+  }
+  double tol_, cell_;
   std::vector<Vec2> points_;
+  std::unordered_map<std::uint64_t, std::vector<std::size_t>> cells_;
 };
 
 /// Welds trace ends to each other and to corners, then lengthens every trace
@@ -209,22 +234,32 @@ std::vector<LabeledSegment2> merge_collinear(std::span<const Vec2> boundary, std
   const std::size_t first_trace = items.size();
   for (const auto& t : traces) items.push_back({t.a, t.b, t.kind});
   const std::size_t n = items.size();
-  // Bounding boxes grown by tol reject most pairs before the line tests.
-  std::vector<std::array<double, 4>> box(n);
-  for (std::size_t i = 0; i < n; ++i)
-    box[i] = {std::min(items[i].a.x, items[i].b.x) - tol, std::min(items[i].a.y, items[i].b.y) - tol,
-              std::max(items[i].a.x, items[i].b.x) + tol, std::max(items[i].a.y, items[i].b.y) + tol};
+  // Only pairs whose bounding boxes, grown by tol, meet can lie along one
+  // line: a box tree finds them (testing every pair was quadratic in the
+  // traces of a receiver, the floor of a room of boxes holding 10^5).
+  std::vector<Bounds3> box(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    box[i].extend({items[i].a.x - tol, items[i].a.y - tol, 0});
+    box[i].extend({items[i].a.x + tol, items[i].a.y + tol, 0});
+    box[i].extend({items[i].b.x - tol, items[i].b.y - tol, 0});
+    box[i].extend({items[i].b.x + tol, items[i].b.y + tol, 0});
+  }
+  const BoxTree tree(box);
   std::vector<std::size_t> parent(n);
   std::iota(parent.begin(), parent.end(), 0);
   std::vector<char> grouped(n, 0);
+  // The groups are the connected components, whatever order the pairs come
+  // in, each rooted at its smallest index.
   for (std::size_t i = 0; i < n; ++i)
-    for (std::size_t j = std::max(i + 1, first_trace); j < n; ++j) {
-      if (box[i][0] > box[j][2] || box[j][0] > box[i][2] || box[i][1] > box[j][3] || box[j][1] > box[i][3]) continue;
-      if (!same_line(items[i], items[j], tol)) continue;
-      const std::size_t ri = find_root(parent, i), rj = find_root(parent, j);
-      parent[std::max(ri, rj)] = std::min(ri, rj);
-      grouped[i] = grouped[j] = 1;
-    }
+    tree.query([&](const Bounds3& b) { return b.overlaps(box[i]); },
+               [&](int jj) {
+                 const std::size_t j = std::size_t(jj);
+                 if (j < std::max(i + 1, first_trace) || !same_line(items[i], items[j], tol)) return true;
+                 const std::size_t ri = find_root(parent, i), rj = find_root(parent, j);
+                 parent[std::max(ri, rj)] = std::min(ri, rj);
+                 grouped[i] = grouped[j] = 1;
+                 return true;
+               });
   std::vector<LabeledSegment2> out;
   std::map<std::size_t, std::vector<std::size_t>> groups;  // ordered: output independent of anything but input
   for (std::size_t i = 0; i < n; ++i) {

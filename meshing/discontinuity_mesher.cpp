@@ -56,7 +56,9 @@ void arrange_all(const Scene& scene, DiscontinuityBoundaries& out) {
   const std::size_t n = scene.polygons.size();
   std::vector<ReceiverArrangement> arr(n);
   std::vector<Frame> frames(n);
+  Progress progress("arrangements", n);
   tbb::parallel_for(std::size_t(0), n, [&](std::size_t r) {
+    progress.advance();
     if (out.traces[r].empty()) return;
     const auto& corners = cb.corners(int(r));
     frames[r] = Frame::from_polygon(corners);
@@ -67,6 +69,7 @@ void arrange_all(const Scene& scene, DiscontinuityBoundaries& out) {
       segs.push_back({frames[r].to_local(t.a), frames[r].to_local(t.b), std::uint8_t(t.kind)});
     arr[r] = build_receiver_arrangement(loop, segs, feature_tolerance(scene));
   });
+  progress.done();
   out.constraints.assign(n, {});
   for (std::size_t r = 0; r < n; ++r) {
     for (const auto& e : arr[r].edges) {
