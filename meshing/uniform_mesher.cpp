@@ -89,6 +89,35 @@ Mesh assemble(const std::vector<PolygonCdtOutput>& parts) {
   return mesh;
 }
 
+/// Shares the Steiner points that the polygons just meshed (`done`) put on
+/// their boundaries, and returns the meshed polygons across those edges,
+/// which must take them (a deferred polygon not meshed yet takes them all
+/// when it is). Serial and in polygon order, so the result is the same at
+/// any thread count. A polygon's own Steiner points are already in its
+/// mesh, at exactly the coordinates recorded: only the polygons across the
+/// edge need them (redoing the polygon itself tripled the rounds of the
+/// largest one, a floor under a thousand boxes).
+std::vector<int> gaining_points(ConformingBoundary& cb, const std::vector<PolygonCdtOutput>& parts,
+                                const std::vector<int>& done) {
+  std::set<int> again;
+  for (int p : done)
+    for (const Vec3& s : parts[std::size_t(p)].boundary_steiner)
+      for (int q : cb.add_point(s))
+        if (q != p) again.insert(q);
+  std::vector<int> out;
+  for (int q : again)
+    if (!parts[std::size_t(q)].triangles.empty()) out.push_back(q);
+  return out;
+}
+
+void warn_truncated(const Scene& scene, const std::vector<PolygonCdtOutput>& parts) {
+  for (std::size_t p = 0; p < parts.size(); ++p)
+    if (parts[p].refinement_truncated)
+      log_warning("polygon {} (OBJ face {}, line {}): refinement stopped at its vertex budget; "
+                  "tiny features make some triangles exceed the size or angle bound",
+                  p, scene.polygons[p].obj_face, scene.polygons[p].line);
+}
+
 }  // namespace
 
 Mesh mesh_polygons(const Scene& scene, ConformingBoundary& cb,
@@ -132,26 +161,10 @@ Mesh mesh_polygons(const Scene& scene, ConformingBoundary& cb,
       parts[p] = mesh_one(scene, cb, todo[k], constraints_of(todo[k]), opt, from_nothing ? nullptr : &previous);
       if (first) progress.advance();
     });
-    // Serial and in polygon order, so the result is the same at any thread
-    // count. A polygon's own Steiner points are already in its mesh, at
-    // exactly the coordinates recorded: only the polygons across the edge
-    // need them (redoing the polygon itself tripled the rounds of the
-    // largest one, a floor under a thousand boxes).
-    std::set<int> again;
-    for (int p : todo)
-      for (const Vec3& s : parts[std::size_t(p)].boundary_steiner)
-        for (int q : cb.add_point(s))
-          if (q != p) again.insert(q);
-    todo.clear();
-    for (int q : again)  // a deferred polygon's first mesh takes them all
-      if (!parts[std::size_t(q)].triangles.empty()) todo.push_back(q);
+    todo = gaining_points(cb, parts, todo);
   }
   progress.done();
-  for (std::size_t p = 0; p < n; ++p)
-    if (parts[p].refinement_truncated)
-      log_warning("polygon {} (OBJ face {}, line {}): refinement stopped at its vertex budget; "
-                  "tiny features make some triangles exceed the size or angle bound",
-                  p, scene.polygons[p].obj_face, scene.polygons[p].line);
+  warn_truncated(scene, parts);
   if (edges) {
     edges->assign(n, {});
     for (std::size_t p = 0; p < n; ++p) (*edges)[p] = parts[p].constrained_edges;
