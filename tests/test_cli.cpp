@@ -13,6 +13,7 @@
 #include <regex>
 #include <set>
 #include <sstream>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -67,7 +68,9 @@ void PrintTo(const BadInput& b, std::ostream* os) {
 std::vector<BadInput> bad_inputs() {
   const std::string obj = small_obj();
   auto replace = [](std::string s, const std::string& a, const std::string& b) {
-    s.replace(s.find(a), a.size(), b);
+    const std::size_t at = s.find(a);
+    if (at == std::string::npos) throw std::logic_error("bad_inputs: no '" + a + "' to replace");
+    s.replace(at, a.size(), b);
     return s;
   };
   return {
@@ -88,6 +91,62 @@ std::vector<BadInput> bad_inputs() {
       {"bowtie_face", replace(obj, "f 1 4 3 2", "f 1 3 4 2"), kMtl, kCamera, "scene.obj", 11, "self-intersecting"},
       {"camera_eye_far", obj, kMtl, R"({"eye":[1e20,0.5,-2],"look_at":[0.5,0.5,0.5],"up":[0,1,0],"fov_y_deg":40})",
        "scene.camera.json", 1, "beyond the 1e+12"},
+      // OBJ
+      {"face_index_zero", replace(obj, "f 1 4 3 2", "f 0 4 3 2"), kMtl, kCamera, "scene.obj", 11, "zero value"},
+      {"face_index_past_end", replace(obj, "f 1 4 3 2", "f 1 4 3 99"), kMtl, kCamera, "scene.obj", 11,
+       "vertex 99, outside the 8 vertices"},
+      {"face_negative_past_start", replace(obj, "f 1 4 3 2", "f -99 4 3 2"), kMtl, kCamera, "scene.obj", 11,
+       "outside the 8 vertices"},
+      {"face_word", replace(obj, "f 1 4 3 2", "f 1 a 3 2"), kMtl, kCamera, "scene.obj", 11, "'a', not an index"},
+      {"face_index_overflow", replace(obj, "f 1 4 3 2", "f 1 4 3 99999999999999999999"), kMtl, kCamera,
+       "scene.obj", 11, "not an index"},
+      {"face_two_distinct", replace(obj, "f 1 4 3 2", "f 1 2 2"), kMtl, kCamera, "scene.obj", 11,
+       "only 2 distinct vertices"},
+      {"vertex_two_coordinates", replace(obj, "v 1 0 0\n", "v 1 0\n"), kMtl, kCamera, "scene.obj", 3,
+       "has 2 coordinates"},
+      {"vertex_word", replace(obj, "v 1 0 0\n", "v 1 zz 0\n"), kMtl, kCamera, "scene.obj", 3, "'zz' is not a number"},
+      {"vertex_huge", replace(obj, "v 1 0 0\n", "v 1e300 0 0\n"), kMtl, kCamera, "scene.obj", 3, "beyond the 1e+12"},
+      {"usemtl_no_name", replace(obj, "usemtl light", "usemtl"), kMtl, kCamera, "scene.obj", 12, "usemtl ''"},
+      {"mtllib_no_name", replace(obj, "mtllib scene.mtl", "mtllib"), kMtl, kCamera, "scene.obj", 10,
+       "defined: none"},
+      // MTL
+      {"kd_nan", obj, replace(kMtl, "Kd 0.5 0.5 0.5", "Kd nan 0.5 0.5"), kCamera, "scene.mtl", 2, "not finite"},
+      {"kd_inf", obj, replace(kMtl, "Kd 0.5 0.5 0.5", "Kd 0.5 inf 0.5"), kCamera, "scene.mtl", 2, "not finite"},
+      {"kd_negative", obj, replace(kMtl, "Kd 0.5 0.5 0.5", "Kd -0.1 0.5 0.5"), kCamera, "scene.mtl", 2,
+       "below the allowed [0, 1)"},
+      {"kd_four_values", obj, replace(kMtl, "Kd 0.5 0.5 0.5", "Kd 0.5 0.5 0.5 0.5"), kCamera, "scene.mtl", 2,
+       "has 4 values"},
+      {"kd_no_values", obj, replace(kMtl, "Kd 0.5 0.5 0.5", "Kd"), kCamera, "scene.mtl", 2, "has 0 values"},
+      {"ke_nan", obj, replace(kMtl, "Ke 5 5 5", "Ke nan 5 5"), kCamera, "scene.mtl", 5, "must be finite"},
+      {"ke_inf", obj, replace(kMtl, "Ke 5 5 5", "Ke inf 5 5"), kCamera, "scene.mtl", 5, "must be finite"},
+      {"ke_beyond_float", obj, replace(kMtl, "Ke 5 5 5", "Ke 1e300 5 5"), kCamera, "scene.mtl", 5,
+       "single precision"},
+      {"newmtl_no_name", obj, replace(kMtl, "newmtl light", "newmtl"), kCamera, "scene.obj", 12, "usemtl 'light'"},
+      // Camera
+      {"fov_zero", obj, kMtl, R"({"eye":[0.5,0.5,-2],"look_at":[0.5,0.5,0.5],"up":[0,1,0],"fov_y_deg":0})",
+       "scene.camera.json", 1, "must be in (0, 180) degrees"},
+      {"fov_180", obj, kMtl, R"({"eye":[0.5,0.5,-2],"look_at":[0.5,0.5,0.5],"up":[0,1,0],"fov_y_deg":180})",
+       "scene.camera.json", 1, "must be in (0, 180) degrees"},
+      {"fov_word", obj, kMtl, R"({"eye":[0.5,0.5,-2],"look_at":[0.5,0.5,0.5],"up":[0,1,0],"fov_y_deg":"wide"})",
+       "scene.camera.json", 1, "must be a number"},
+      {"eye_is_target", obj, kMtl, R"({"eye":[0.5,0.5,0.5],"look_at":[0.5,0.5,0.5],"up":[0,1,0],"fov_y_deg":40})",
+       "scene.camera.json", 1, "no view direction"},
+      {"up_along_view", obj, kMtl, R"({"eye":[0.5,0.5,-2],"look_at":[0.5,0.5,0.5],"up":[0,0,1],"fov_y_deg":40})",
+       "scene.camera.json", 1, "parallel to the view direction"},
+      {"up_zero", obj, kMtl, R"({"eye":[0.5,0.5,-2],"look_at":[0.5,0.5,0.5],"up":[0,0,0],"fov_y_deg":40})",
+       "scene.camera.json", 1, "zero vector"},
+      {"eye_two_numbers", obj, kMtl, R"({"eye":[0.5,0.5],"look_at":[0.5,0.5,0.5],"up":[0,1,0],"fov_y_deg":40})",
+       "scene.camera.json", 1, "array of 3 finite numbers"},
+      {"eye_nan_literal", obj, kMtl, R"({"eye":[NaN,0.5,-2],"look_at":[0.5,0.5,0.5],"up":[0,1,0],"fov_y_deg":40})",
+       "scene.camera.json", 1, "malformed JSON"},
+      {"width_negative", obj, kMtl,
+       R"({"eye":[0.5,0.5,-2],"look_at":[0.5,0.5,0.5],"up":[0,1,0],"fov_y_deg":40,"width":-5})",
+       "scene.camera.json", 1, "[1, 16384] pixels"},
+      {"camera_list_of_numbers", obj, kMtl, "[1,2,3]", "scene.camera.json", 0, "expected a JSON object"},
+      {"camera_empty", obj, kMtl, "", "scene.camera.json", 1, "unexpected end of input"},
+      {"camera_trailing_text", obj, kMtl,
+       R"({"eye":[0.5,0.5,-2],"look_at":[0.5,0.5,0.5],"up":[0,1,0],"fov_y_deg":40} x)", "scene.camera.json", 1,
+       "expected end of input"},
   };
 }
 
@@ -211,6 +270,41 @@ TEST_P(CliBadFiles, RefusedAtOnceAndNothingChanges) {
 }
 
 INSTANTIATE_TEST_SUITE_P(All, CliBadFiles, ::testing::ValuesIn(bad_files()),
+                         [](const auto& info) { return std::string(info.param.name); });
+
+/// Flags out of their range or of the wrong kind: a usage error (exit 2)
+/// naming the flag and what it allows, before any work; a size bound that
+/// would make more elements than the limit: exit 1, with the fix.
+std::vector<BadFiles> bad_flags() {
+  const std::string mesh = "mesh {d}/scene.obj -o {d}/o.ply ", render = "render {d}/scene.obj -o {d}/o.exr ";
+  return {
+      {"max_edge_nan", mesh + "--max-edge nan", 2, "--max-edge: must be a finite number, not nan"},
+      {"max_edge_negative", mesh + "--max-edge -1", 2, "--max-edge: must be above 0, not -1"},
+      {"max_edge_zero", mesh + "--max-edge 0", 2, "--max-edge: must be above 0, not 0"},
+      {"max_edge_word", mesh + "--max-edge abc", 2, "--max-edge: not a number: abc"},
+      {"max_edge_tiny", mesh + "--max-edge 1e-300", 1, "use --max-edge"},
+      {"tolerance_nan", mesh + "--tolerance nan", 2, "--tolerance: must be a finite number"},
+      {"link_epsilon_negative", mesh + "--link-epsilon -1", 2, "--link-epsilon"},
+      {"adaptive_negative", mesh + "--adaptive -1", 2, "--adaptive"},
+      {"bounces_negative", mesh + "--bounces -2", 2, "--bounces: must be 0 or more, not -2"},
+      {"threads_negative", mesh + "--threads -2", 2, "--threads: must be 0 or more, not -2"},
+      {"visibility_samples_zero", mesh + "--visibility-samples 0", 2, "--visibility-samples"},
+      {"light_samples_zero", mesh + "--light-samples 0", 2, "--light-samples"},
+      {"vertices_zero", mesh + "--vertices 0", 2, "--vertices"},
+      {"mesh_tolerance_nan", mesh + "--mesh-tolerance nan", 2, "--mesh-tolerance: must be a finite number"},
+      {"solver_unknown", mesh + "--solver fast", 2, "fast not in {hierarchical,shooting,gathering}"},
+      {"seed_negative", mesh + "--seed -1", 2, "-1"},
+      {"flag_unknown", mesh + "--unknown-flag", 2, "--unknown-flag"},
+      {"output_missing", "mesh {d}/scene.obj", 2, "--output is required"},
+      {"scene_missing", "mesh", 2, "scene is required"},
+      {"spp_zero", render + "--spp 0", 2, "--spp"},
+      {"width_zero", render + "--width 0", 2, "--width"},
+      {"exposure_nan", render + "--exposure nan", 2, "--exposure: must be a finite number"},
+      {"exposure_negative", render + "--exposure -1", 2, "--exposure: must be above 0, not -1"},
+  };
+}
+
+INSTANTIATE_TEST_SUITE_P(Flags, CliBadFiles, ::testing::ValuesIn(bad_flags()),
                          [](const auto& info) { return std::string(info.param.name); });
 
 // What a scene exported from a DCC tool brings and Penumbra ignores or

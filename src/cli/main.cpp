@@ -44,7 +44,7 @@ struct MeshCli {
 };
 
 /// A real number that is finite: NaN passes CLI11's range checks (every
-/// comparison with it is false) and infinity passes PositiveNumber.
+/// comparison with it is false) and infinity passes kPositive.
 const CLI::Validator kFinite(
     [](std::string& text) -> std::string {
       double value = 0;
@@ -52,6 +52,21 @@ const CLI::Validator kFinite(
       return std::isfinite(value) ? std::string() : "must be a finite number, not " + text;
     },
     "FINITE");
+
+/// A number above zero, or (kNonNegative) from zero up. CLI11's own
+/// PositiveNumber and NonNegativeNumber are ranges up to the largest double,
+/// which their message prints in full, 300 digits.
+CLI::Validator sign_check(bool zero_allowed) {
+  return CLI::Validator(
+      [zero_allowed](std::string& text) -> std::string {
+        double value = 0;
+        if (!CLI::detail::lexical_cast(text, value)) return "not a number: " + text;
+        if (value > 0 || (zero_allowed && value == 0)) return std::string();
+        return std::string(zero_allowed ? "must be 0 or more" : "must be above 0") + ", not " + text;
+      },
+      zero_allowed ? "NONNEGATIVE" : "POSITIVE");
+}
+const CLI::Validator kPositive = sign_check(false), kNonNegative = sign_check(true);
 
 /// A whole number without a sign: an unsigned option would otherwise take
 /// "-1" as 2^64 - 1.
@@ -64,7 +79,7 @@ const CLI::Validator kUnsigned(
     "UNSIGNED");
 
 void add_common(CLI::App& app, CommonOptions& c) {
-  app.add_option("--threads", c.threads, "worker threads (0: all cores)")->check(CLI::NonNegativeNumber);
+  app.add_option("--threads", c.threads, "worker threads (0: all cores)")->check(kNonNegative);
   app.add_flag("--quiet", c.quiet, "no progress or info on stderr (warnings and errors still)");
   app.add_option("--log-level", c.log_level, "error|warning|info|debug")
       ->check(CLI::IsMember({"error", "warning", "info", "debug"}));
@@ -89,9 +104,9 @@ void add_mesh_options(CLI::App& app, MeshCli& m) {
                  "refine until the estimated L1 error of direct light is at most this (relative)")
       ->check(kFinite)->check(CLI::Range(1e-6, 1.0));
   app.add_option("--max-edge", m.opt.max_edge, "longest element edge, scene units (default: size/24)")
-      ->check(kFinite)->check(CLI::PositiveNumber);
+      ->check(kFinite)->check(kPositive);
   app.add_option("--bounces", m.opt.solver.bounces, "indirect bounces (0: emission + direct only; default: converge)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(kNonNegative);
   app.add_option("--tolerance", m.opt.solver.tolerance, "stop at this relative unshot energy")
       ->check(kFinite)->check(CLI::Range(1e-12, 1.0));
   app.add_option("--solver", m.solver,
@@ -421,7 +436,7 @@ CLI::App* add_mesh_command(CLI::App& app, Cli& c) {
                            "SCENE.obj", "LIT.ply, LIT.glb or LIT.gltf (the format follows the extension)");
   mesh->get_option("--output")->check(extension_in({".ply", ".glb", ".gltf"}));
   mesh->add_option("--exposure", c.lit.exposure, "viewer colours' exposure (default: automatic)")
-      ->check(kFinite)->check(CLI::PositiveNumber);
+      ->check(kFinite)->check(kPositive);
   mesh->add_option("--simplify", c.simplify,
                    "decimate the lit mesh, keeping the light within this fraction of its solved value (e.g. 0.02)")
       ->check(kFinite)->check(CLI::Range(1e-6, 1.0));
@@ -450,7 +465,7 @@ CLI::App* add_render_command(CLI::App& app, Cli& c) {
   render->add_option("--spp", c.render.spp, "samples per pixel, stratified (default 16)")
       ->check(CLI::Range(1, 65536));
   render->add_option("--exposure", c.render.exposure, "PNG exposure (default: automatic)")
-      ->check(kFinite)->check(CLI::PositiveNumber);
+      ->check(kFinite)->check(kPositive);
   render->add_flag("--wireframe", c.render.wireframe,
                    "draw the element edges over the image, shadow boundaries by kind (D0 red, D1 blue, D2 green)");
   render->add_option("--lit-mesh", c.render.lit_out, "also write the lit mesh (PLY or glTF, by the extension)")
@@ -467,7 +482,7 @@ CLI::App* add_reference_command(CLI::App& app, Cli& c) {
   ref->add_option("--spp", c.pt.spp, "samples per pixel (default 256)")->check(CLI::Range(1, 1 << 24));
   ref->add_option("--seed", c.pt.seed, "random seed")->check(kUnsigned);
   ref->add_option("--exposure", c.render.exposure, "PNG exposure (default: automatic)")
-      ->check(kFinite)->check(CLI::PositiveNumber);
+      ->check(kFinite)->check(kPositive);
   add_common(*ref, c.common);
   return ref;
 }
@@ -486,7 +501,7 @@ CLI::App* add_compare_command(CLI::App& app, Cli& c) {
   cmp->add_option("reference", c.other, "B.exr or B.png")->required();
   cmp->add_option("--diff", c.compare.diff, "also write a false-colour relative-difference PNG");
   cmp->add_option("--diff-scale", c.compare.diff_scale, "relative difference shown at full colour (default 0.1)")
-      ->check(kFinite)->check(CLI::PositiveNumber);
+      ->check(kFinite)->check(kPositive);
   return cmp;
 }
 
