@@ -73,6 +73,8 @@ std::vector<BadInput> bad_inputs() {
     s.replace(at, a.size(), b);
     return s;
   };
+  std::string big_face = "f 1 2 3 4 5 6 7 8";  // 258 vertex references
+  for (int i = 0; i < 250; ++i) big_face += " 1";
   return {
       {"missing_mtl", small_obj("nowhere.mtl"), kMtl, kCamera, "scene.obj", 1, "nowhere.mtl"},
       {"unknown_material", replace(obj, "usemtl light", "usemtl nosuch"), kMtl, kCamera, "scene.obj", 12, "nosuch"},
@@ -109,6 +111,21 @@ std::vector<BadInput> bad_inputs() {
       {"usemtl_no_name", replace(obj, "usemtl light", "usemtl"), kMtl, kCamera, "scene.obj", 12, "usemtl ''"},
       {"mtllib_no_name", replace(obj, "mtllib scene.mtl", "mtllib"), kMtl, kCamera, "scene.obj", 10,
        "defined: none"},
+      {"exponent_ten_digits", replace(obj, "v 1 0 0\n", "v 1e0000000001 0 0\n"), kMtl, kCamera, "scene.obj", 3,
+       "exponent of 10 digits"},
+      {"hex_coordinate", replace(obj, "v 1 0 0\n", "v 0x10 0 0\n"), kMtl, kCamera, "scene.obj", 3,
+       "'0x10' is not a number"},
+      {"decimal_comma", replace(obj, "v 1 0 0\n", "v 1,5 0 0\n"), kMtl, kCamera, "scene.obj", 3,
+       "'1,5' is not a number"},
+      {"overflowing_coordinate", replace(obj, "v 1 0 0\n", "v 1e999 0 0\n"), kMtl, kCamera, "scene.obj", 3,
+       "non-finite x coordinate"},
+      {"vertex_no_coordinates", replace(obj, "v 1 0 0\n", "v\n"), kMtl, kCamera, "scene.obj", 3, "has 0 coordinates"},
+      {"face_one_vertex", replace(obj, "f 1 4 3 2", "f 1"), kMtl, kCamera, "scene.obj", 11, "face has 1 vertices"},
+      {"face_no_vertices", replace(obj, "f 1 4 3 2", "f"), kMtl, kCamera, "scene.obj", 11, "face has 0 vertices"},
+      {"face_index_minus_zero", replace(obj, "f 1 4 3 2", "f 1 4 3 -0"), kMtl, kCamera, "scene.obj", 11,
+       "zero value"},
+      {"face_too_many_vertices", replace(obj, "f 1 4 3 2", big_face), kMtl, kCamera, "scene.obj", 11,
+       "at most 255 are supported"},
       // MTL
       {"kd_nan", obj, replace(kMtl, "Kd 0.5 0.5 0.5", "Kd nan 0.5 0.5"), kCamera, "scene.mtl", 2, "not finite"},
       {"kd_inf", obj, replace(kMtl, "Kd 0.5 0.5 0.5", "Kd 0.5 inf 0.5"), kCamera, "scene.mtl", 2, "not finite"},
@@ -122,6 +139,12 @@ std::vector<BadInput> bad_inputs() {
       {"ke_beyond_float", obj, replace(kMtl, "Ke 5 5 5", "Ke 1e300 5 5"), kCamera, "scene.mtl", 5,
        "single precision"},
       {"newmtl_no_name", obj, replace(kMtl, "newmtl light", "newmtl"), kCamera, "scene.obj", 12, "usemtl 'light'"},
+      {"kd_one_grey_value_of_one", obj, replace(kMtl, "Kd 0.5 0.5 0.5", "Kd 1"), kCamera, "scene.mtl", 2,
+       "a reflectance must be below 1"},
+      {"ke_one_negative_value", obj, replace(kMtl, "Ke 5 5 5", "Ke -1"), kCamera, "scene.mtl", 5,
+       "must not be negative"},
+      {"kd_decimal_comma", obj, replace(kMtl, "Kd 0.5 0.5 0.5", "Kd 0,5 0.5 0.5"), kCamera, "scene.mtl", 2,
+       "'0,5' is not a number"},
       // Camera
       {"fov_zero", obj, kMtl, R"({"eye":[0.5,0.5,-2],"look_at":[0.5,0.5,0.5],"up":[0,1,0],"fov_y_deg":0})",
        "scene.camera.json", 1, "must be in (0, 180) degrees"},
