@@ -395,6 +395,25 @@ TEST_F(IoTest, ImagesClaimingMoreThanTheLimitAreRefusedBeforeReading) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("unsupported image size 32768x32768"), std::string::npos) << e.what();
   }
+  // A string attribute claiming more bytes than the file has (OpenEXR
+  // resizes the string first: found by fuzz_image, 1.9 GB for 947 bytes);
+  // the same file with its true size reads.
+  Image tagged = test_image();
+  tagged.metadata.emplace_back("penumbra:note", "fits");
+  write_exr(file("tagged.exr"), tagged);
+  EXPECT_EQ(read_exr(file("tagged.exr")).width, tagged.width);
+  std::string e = slurp(file("tagged.exr"));
+  const std::size_t at = e.find(std::string("penumbra:note\0string\0", 21));
+  ASSERT_NE(at, std::string::npos);
+  for (int k = 0; k < 4; ++k) e[at + 21 + std::size_t(k)] = k == 3 ? '\x70' : '\0';  // 0x70000000
+  spit(file("long_string.exr"), e);
+  try {
+    read_exr(file("long_string.exr"));
+    ADD_FAILURE() << "an EXR with a 1.9 GB string attribute was read";
+  } catch (const InputError& ex) {
+    EXPECT_NE(std::string(ex.what()).find("long_string.exr"), std::string::npos) << ex.what();
+    EXPECT_NE(std::string(ex.what()).find("claims 1879048192 bytes; the file has"), std::string::npos) << ex.what();
+  }
 }
 
 TEST(ToneMap, SrgbValues) {

@@ -8,7 +8,9 @@
 #include <ImfStdIO.h>
 #include <ImfStringAttribute.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <cstdint>
 #include <cstring>
 #include <fstream>
 #include <limits>
@@ -72,8 +74,36 @@ void write_exr_file(const std::string& path, const std::string& tmp, const Image
   if (out.fail()) throw RunError(path + ": EXR write failed: " + std::strerror(errno));
 }
 
+/// The header is read with its string attributes: OpenEXR resizes a string
+/// to the size the file claims before it finds the file short (a 947-byte
+/// file claiming 1.9 GB allocated it all). A string attribute is the name's
+/// NUL, "string", a NUL and a little-endian size: each such size within the
+/// first kHeaderScan bytes must fit in the file. Pixel data could hold the
+/// pattern only by chance (eight given bytes, then a size beyond the file).
+constexpr std::size_t kHeaderScan = std::size_t(1) << 24;
+
+void check_exr_strings(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  in.seekg(0, std::ios::end);
+  const auto size = static_cast<std::uint64_t>(std::max<std::streamoff>(0, in.tellg()));
+  std::string head(std::size_t(std::min<std::uint64_t>(size, kHeaderScan)), '\0');
+  in.seekg(0);
+  in.read(head.data(), std::streamsize(head.size()));
+  static const std::string kString("\0string\0", 8);
+  for (std::size_t at = head.find(kString); at != std::string::npos && at + 12 <= head.size();
+       at = head.find(kString, at + 1)) {
+    std::uint32_t claimed = 0;
+    for (std::size_t k = 0; k < 4; ++k) claimed |= std::uint32_t(static_cast<unsigned char>(head[at + 8 + k])) << (8 * k);
+    if (claimed > size)
+      throw InputError(path, 0, "EXR string attribute at byte " + std::to_string(at + 1) + " claims " +
+                                    std::to_string(claimed) + " bytes; the file has " + std::to_string(size) +
+                                    ": it is truncated or corrupt");
+  }
+}
+
 Image read_exr_pixels(const std::string& path) {
   if (const std::string why = input_problem(path); !why.empty()) throw InputError(path, 0, why);
+  check_exr_strings(path);
   Imf::InputFile file(path.c_str());
   const Imath::Box2i window = file.header().dataWindow();
   const long long w = (long long)window.max.x - window.min.x + 1,
