@@ -58,7 +58,6 @@
 #include <optional>
 #include <mutex>
 #include <span>
-#include <unordered_map>
 
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
@@ -1337,16 +1336,14 @@ std::vector<LeafRun> vertices_by_leaf(const Context& c, const Hierarchy& h, cons
     const int p = mesh.vertex_polygon[v];
     leaf[v] = locate(h, p, at[v], c.scene.polygons[std::size_t(p)].normal);
   });
-  std::unordered_map<const Node*, std::size_t> rank;
-  for (std::size_t i = 0; i < h.leaves.size(); ++i) rank.emplace(h.leaves[i], i);
-  std::vector<std::pair<std::size_t, std::size_t>> keyed;
+  std::vector<std::pair<std::uint32_t, std::size_t>> keyed;  // (Node::id: the hierarchy's order, vertex)
   for (std::size_t v = 0; v < leaf.size(); ++v)
-    if (leaf[v]) keyed.emplace_back(rank.at(leaf[v]), v);
+    if (leaf[v]) keyed.emplace_back(leaf[v]->id, v);
   std::sort(keyed.begin(), keyed.end());
   order.clear();
   std::vector<LeafRun> runs;
   for (std::size_t i = 0; i < keyed.size(); ++i) {
-    if (i == 0 || keyed[i].first != keyed[i - 1].first) runs.push_back({h.leaves[keyed[i].first], i, i});
+    if (i == 0 || keyed[i].first != keyed[i - 1].first) runs.push_back({leaf[keyed[i].second], i, i});
     order.push_back(keyed[i].second);
     ++runs.back().end;
   }
@@ -1431,9 +1428,10 @@ std::size_t gather_leaf(const Context& c, const Mesh& mesh, const LeafRun& run, 
   const Node& leaf = *run.leaf;
   const Vec3& nrm = c.normal(leaf);
   const auto vertices = order.subspan(run.begin, run.end - run.begin);
-  const bool on_contact_line =
-      std::any_of(vertices.begin(), vertices.end(), [&](std::size_t v) { return mesh.side_of(v) != Vec3{}; });
-  if (vertices.size() >= kInterpolatedFrom && !on_contact_line)
+  const auto on_contact_line = [&] {
+    return std::any_of(vertices.begin(), vertices.end(), [&](std::size_t v) { return mesh.side_of(v) != Vec3{}; });
+  };
+  if (vertices.size() >= kInterpolatedFrom && !on_contact_line())
     if (const auto g = smooth_samples(c, leaf, nrm)) {
       for (std::size_t v : vertices) indirect[v] = interpolate(*g, barycentric(leaf, at[v], nrm));
       return vertices.size();
@@ -1449,8 +1447,8 @@ std::size_t gather_leaf(const Context& c, const Mesh& mesh, const LeafRun& run, 
 std::vector<RgbD> display_gather(const Context& c, const Hierarchy& h, const Mesh& mesh, SolveResult& out) {
   std::vector<RgbD> indirect(mesh.vertex_count());
   std::vector<Vec3> at(mesh.vertex_count());
-  for (std::size_t v = 0; v < at.size(); ++v)
-    at[v] = mesh.positions[v] + mesh.side_of(v) * SceneTolerances::of(c.scene).side_offset;
+  const double side_offset = SceneTolerances::of(c.scene).side_offset;
+  for (std::size_t v = 0; v < at.size(); ++v) at[v] = mesh.positions[v] + mesh.side_of(v) * side_offset;
   std::vector<std::size_t> order;
   const std::vector<LeafRun> runs = vertices_by_leaf(c, h, mesh, at, order);
   Progress progress("hierarchical display gather", order.size());

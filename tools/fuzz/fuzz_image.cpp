@@ -26,17 +26,12 @@ std::uint32_t u32(const std::uint8_t* p, bool big_endian) {
 /// Whether an EXR header's attribute claims more bytes than the input has:
 /// OpenEXR allocates the claimed size before it finds the file short (the
 /// same error as any truncation), which under ASan takes seconds a run.
-/// A walk by the sizes can lose step with OpenEXR's, which reads some values
-/// by their content (a channel list up to its empty name, whatever its size
-/// says), so every string attribute's size is checked wherever it stands too:
-/// a string is resized to its claimed size first.
+/// (A string attribute's claimed size the reader itself checks, wherever it
+/// stands: read_exr refuses it before OpenEXR resizes the string. This walk
+/// by the sizes can lose step with OpenEXR's, which reads a channel list by
+/// its content, so it catches the other types only while in step.)
 bool exr_attribute_past_the_end(const std::uint8_t* data, std::size_t size) {
   if (size < 8 || u32(data, false) != 20000630) return false;  // not an EXR: no attributes
-  static const char string_type[] = "\0string";
-  for (const std::uint8_t* p = data; (p = std::search(p, data + size, string_type, string_type + sizeof string_type)) !=
-                                     data + size;
-       ++p)
-    if (std::size_t(data + size - p) >= sizeof string_type + 4 && u32(p + sizeof string_type, false) > size) return true;
   std::size_t at = 8;
   for (int field = 0; at < size;) {
     if (data[at] == 0 && field == 0) return false;  // the empty name ends the header
