@@ -414,6 +414,26 @@ TEST_F(IoTest, ImagesClaimingMoreThanTheLimitAreRefusedBeforeReading) {
     EXPECT_NE(std::string(ex.what()).find("long_string.exr"), std::string::npos) << ex.what();
     EXPECT_NE(std::string(ex.what()).find("claims 1879048192 bytes; the file has"), std::string::npos) << ex.what();
   }
+  // The same claim under a type OpenEXR does not know (read as opaque bytes,
+  // allocated first), and a preview image claiming 65535 x 65535 pixels in
+  // place of the string (4 bytes each, allocated and filled first).
+  std::string opaque = e;
+  opaque.replace(at + 14, 6, "strinG");
+  spit(file("opaque.exr"), opaque);
+  std::string preview = e.substr(0, at + 14) + std::string("preview\0\x08\0\0\0\xff\xff\0\0\xff\xff\0\0", 20) +
+                        e.substr(at + 25 + 4);  // "string\0", the size and the 4-byte value "fits"
+  spit(file("preview.exr"), preview);
+  const std::string where = " at byte " + std::to_string(at) + " claims ";
+  for (const auto& [name, claim] : {std::pair{"opaque.exr", "(strinG)" + where + "1879048192 bytes"},
+                                    std::pair{"preview.exr", "(preview)" + where + "17179344908 bytes"}}) {
+    try {
+      read_exr(file(name));
+      ADD_FAILURE() << name << " was read";
+    } catch (const InputError& ex) {
+      EXPECT_NE(std::string(ex.what()).find(std::string("EXR attribute 'penumbra:note' ") + claim), std::string::npos)
+          << ex.what();
+    }
+  }
 }
 
 TEST(ToneMap, SrgbValues) {

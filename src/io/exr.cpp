@@ -38,17 +38,15 @@ void check_writable(const std::string& path, const Image& image) {
 }
 
 /// Slices for R, G, B into interleaved Rgb pixels; `origin` is the pixel at
-/// the data window's minimum corner.
+/// the data window's minimum corner. OpenEXR addresses pixel (x, y) as
+/// base + x*xs + y*ys with absolute x and y; Slice::Make takes the base back
+/// from the origin in integer arithmetic (a window far from 0, which a file
+/// may claim, put the pointer arithmetic out of range here before).
 Imf::FrameBuffer rgb_frame_buffer(const Rgb* origin, const Imath::Box2i& window, int width) {
   Imf::FrameBuffer fb;
   const std::size_t xs = sizeof(Rgb), ys = sizeof(Rgb) * std::size_t(width);
-  // OpenEXR addresses pixel (x, y) as base + x*xs + y*ys, with absolute x, y.
-  const char* base = reinterpret_cast<const char*>(origin) -
-                     std::ptrdiff_t(window.min.x) * std::ptrdiff_t(xs) -
-                     std::ptrdiff_t(window.min.y) * std::ptrdiff_t(ys);
   for (int c = 0; c < 3; ++c)
-    fb.insert(kChannels[c],
-              Imf::Slice(Imf::FLOAT, const_cast<char*>(base) + std::size_t(c) * sizeof(float), xs, ys));
+    fb.insert(kChannels[c], Imf::Slice::Make(Imf::FLOAT, reinterpret_cast<const char*>(origin) + std::size_t(c) * sizeof(float), window, xs, ys));
   return fb;
 }
 
@@ -74,36 +72,122 @@ void write_exr_file(const std::string& path, const std::string& tmp, const Image
   if (out.fail()) throw RunError(path + ": EXR write failed: " + std::strerror(errno));
 }
 
-/// The header is read with its string attributes: OpenEXR resizes a string
-/// to the size the file claims before it finds the file short (a 947-byte
-/// file claiming 1.9 GB allocated it all). A string attribute is the name's
-/// NUL, "string", a NUL and a little-endian size: each such size within the
-/// first kHeaderScan bytes must fit in the file. Pixel data could hold the
-/// pattern only by chance (eight given bytes, then a size beyond the file).
+/// The bytes of an EXR header that OpenEXR 3 reads before any pixel, and
+/// what it allocates from the header's own claims (Header::readFrom): an
+/// attribute's value is read by its type's fixed size, by its content (a
+/// channel list: names up to an empty one, each followed by 16 bytes), as a
+/// preview image (a width and a height, then 4 bytes for each pixel they
+/// claim, allocated first), or by the size the attribute states (strings,
+/// vectors, types it does not know). Every such claim must fit in what is
+/// left of the file: OpenEXR allocates it first and only then finds the
+/// file short (a 947-byte file claiming a 1.9 GB string resized a string to
+/// it; a claimed preview of 65535 x 65535 pixels would fill 17 GB).
+class ExrHeaderWalk {
+ public:
+  ExrHeaderWalk(const std::string& path, std::string head, std::uint64_t file_size)
+      : path_(path), head_(std::move(head)), file_size_(file_size) {}
+
+  /// Walks every header (several in a multi-part file); stops quietly where
+  /// OpenEXR would refuse the file itself (no magic number, a name without
+  /// its NUL, a negative size) or past the bytes read.
+  void check() {
+    if (head_.size() < 8 || u32(0) != 20000630) return;
+    const bool multipart = u32(4) & 0x1000;
+    at_ = 8;
+    do {
+      if (!walk_header()) return;
+    } while (multipart && at_ < head_.size() && head_[at_] != 0);
+  }
+
+ private:
+  std::uint32_t u32(std::size_t at) const {
+    std::uint32_t v = 0;  // little-endian
+    for (std::size_t k = 0; k < 4; ++k) v |= std::uint32_t(static_cast<unsigned char>(head_[at + k])) << (8 * k);
+    return v;
+  }
+  /// The NUL-terminated name at at_ (OpenEXR reads at most 255 characters);
+  /// false when there is none.
+  bool name(std::string& out) {
+    const std::size_t end = head_.find('\0', at_);
+    if (end == std::string::npos || end - at_ > 255) return false;
+    out = head_.substr(at_, end - at_);
+    at_ = end + 1;
+    return true;
+  }
+  /// One header's attributes, up to the empty name that ends it.
+  bool walk_header() {
+    for (std::string attribute, type;;) {
+      start_ = at_;
+      if (!name(attribute)) return false;
+      if (attribute.empty()) return true;
+      if (!name(type) || at_ + 4 > head_.size() || std::int32_t(u32(at_)) < 0) return false;
+      const std::uint32_t size = u32(at_);
+      at_ += 4;
+      if (!value(attribute, type, size)) return false;
+    }
+  }
+  /// Steps over one value as OpenEXR reads it, refusing a claim beyond the file.
+  bool value(const std::string& attribute, const std::string& type, std::uint32_t size) {
+    if (type == "chlist") return channel_list();
+    if (const std::size_t fixed = fixed_size(type)) {
+      at_ += fixed;
+      return at_ <= head_.size();
+    }
+    std::uint64_t claim = size;
+    if (type == "preview") {
+      if (at_ + 8 > head_.size()) return false;
+      claim = 8 + 4 * std::uint64_t(u32(at_)) * u32(at_ + 4);
+    }
+    if (claim > file_size_ - std::min<std::uint64_t>(file_size_, at_))
+      throw InputError(path_, 0, "EXR attribute '" + attribute + "' (" + type + ") at byte " + std::to_string(start_) +
+                                     " claims " + std::to_string(claim) + " bytes; the file has " +
+                                     std::to_string(file_size_ - std::min<std::uint64_t>(file_size_, at_)) +
+                                     " left: it is truncated or corrupt");
+    at_ += claim;
+    return at_ <= head_.size();
+  }
+  bool channel_list() {
+    for (std::string channel;;) {
+      if (!name(channel)) return false;
+      if (channel.empty()) return true;
+      at_ += 16;  // pixel type, linearity, 3 reserved bytes, x and y sampling
+    }
+  }
+  /// Bytes OpenEXR reads for a value of a fixed-size type, 0 for the others.
+  static std::size_t fixed_size(const std::string& type) {
+    static const std::pair<const char*, std::size_t> kFixed[] = {
+        {"box2i", 16}, {"box2f", 16},   {"compression", 1}, {"chromaticities", 32}, {"deepImageState", 1},
+        {"double", 8}, {"envmap", 1},   {"float", 4},       {"int", 4},             {"keycode", 28},
+        {"lineOrder", 1}, {"m33d", 72}, {"m33f", 36},      {"m44d", 128},          {"m44f", 64},
+        {"rational", 8}, {"tiledesc", 9}, {"timecode", 8}, {"v2d", 16},             {"v2f", 8},
+        {"v2i", 8},    {"v3d", 24},     {"v3f", 12},        {"v3i", 12}};
+    for (const auto& [name, bytes] : kFixed)
+      if (type == name) return bytes;
+    return 0;
+  }
+
+  const std::string& path_;
+  std::string head_;
+  std::uint64_t file_size_;
+  std::size_t at_ = 0, start_ = 0;  // where the walk is, where its attribute began
+};
+
+/// Headers beyond this are not walked (OpenEXR's own refusals then apply).
 constexpr std::size_t kHeaderScan = std::size_t(1) << 24;
 
-void check_exr_strings(const std::string& path) {
+void check_exr_header(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   in.seekg(0, std::ios::end);
   const auto size = static_cast<std::uint64_t>(std::max<std::streamoff>(0, in.tellg()));
   std::string head(std::size_t(std::min<std::uint64_t>(size, kHeaderScan)), '\0');
   in.seekg(0);
   in.read(head.data(), std::streamsize(head.size()));
-  static const std::string kString("\0string\0", 8);
-  for (std::size_t at = head.find(kString); at != std::string::npos && at + 12 <= head.size();
-       at = head.find(kString, at + 1)) {
-    std::uint32_t claimed = 0;
-    for (std::size_t k = 0; k < 4; ++k) claimed |= std::uint32_t(static_cast<unsigned char>(head[at + 8 + k])) << (8 * k);
-    if (claimed > size)
-      throw InputError(path, 0, "EXR string attribute at byte " + std::to_string(at + 1) + " claims " +
-                                    std::to_string(claimed) + " bytes; the file has " + std::to_string(size) +
-                                    ": it is truncated or corrupt");
-  }
+  ExrHeaderWalk(path, std::move(head), size).check();
 }
 
 Image read_exr_pixels(const std::string& path) {
   if (const std::string why = input_problem(path); !why.empty()) throw InputError(path, 0, why);
-  check_exr_strings(path);
+  check_exr_header(path);
   Imf::InputFile file(path.c_str());
   const Imath::Box2i window = file.header().dataWindow();
   const long long w = (long long)window.max.x - window.min.x + 1,

@@ -23,35 +23,11 @@ std::uint32_t u32(const std::uint8_t* p, bool big_endian) {
                     : std::uint32_t(p[3]) << 24 | std::uint32_t(p[2]) << 16 | std::uint32_t(p[1]) << 8 | p[0];
 }
 
-/// Whether an EXR header's attribute claims more bytes than the input has:
-/// OpenEXR allocates the claimed size before it finds the file short (the
-/// same error as any truncation), which under ASan takes seconds a run.
-/// (A string attribute's claimed size the reader itself checks, wherever it
-/// stands: read_exr refuses it before OpenEXR resizes the string. This walk
-/// by the sizes can lose step with OpenEXR's, which reads a channel list by
-/// its content, so it catches the other types only while in step.)
-bool exr_attribute_past_the_end(const std::uint8_t* data, std::size_t size) {
-  if (size < 8 || u32(data, false) != 20000630) return false;  // not an EXR: no attributes
-  std::size_t at = 8;
-  for (int field = 0; at < size;) {
-    if (data[at] == 0 && field == 0) return false;  // the empty name ends the header
-    const auto* end = static_cast<const std::uint8_t*>(std::memchr(data + at, 0, size - at));
-    if (!end) return false;
-    at = std::size_t(end - data) + 1;
-    if (++field < 2) continue;  // name, then type, then the value's size
-    if (at + 4 > size) return false;
-    const std::uint32_t bytes = u32(data + at, false);
-    if (bytes > size) return true;
-    at += 4 + bytes;
-    field = 0;
-  }
-  return false;
-}
-
 /// The pixel count a PNG's IHDR or an EXR's dataWindow claims, or 0. Inputs
-/// claiming more than 2^20 are skipped: the readers take them through the
-/// same code with bigger buffers (up to their limit, kMaxImagePixels), and
-/// allocating those alone would make each run take a second.
+/// claiming more than 2^16 (256 x 256) are skipped: the readers take them
+/// through the same code with bigger buffers (up to their limit,
+/// kMaxImagePixels), and filling and checking those under the sanitizers
+/// held the harness to about a hundred runs a second.
 double claimed_pixels(const std::uint8_t* data, std::size_t size) {
   if (size >= 24 && std::memcmp(data + 12, "IHDR", 4) == 0) return double(u32(data + 16, true)) * u32(data + 20, true);
   static const char key[] = "dataWindow\0box2i";
@@ -66,7 +42,7 @@ double claimed_pixels(const std::uint8_t* data, std::size_t size) {
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   static const penumbra::fuzz::FuzzDir dir;
-  if (claimed_pixels(data, size) > double(1 << 20) || exr_attribute_past_the_end(data, size)) return 0;
+  if (claimed_pixels(data, size) > double(1 << 16)) return 0;
   const std::string_view bytes(reinterpret_cast<const char*>(data), size);
   for (const char* name : {"image.exr", "image.png"}) {
     const std::string path = dir.write(name, bytes);
