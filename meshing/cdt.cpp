@@ -147,6 +147,7 @@ class FloorMesher {
 };
 
 Point to_cgal(const Vec2& p) { return {p.x, p.y}; }
+Vec2 from_cgal(const Point& p) { return {p.x(), p.y()}; }
 
 /// Marks the faces inside the polygon: those that cannot be reached from the
 /// infinite face without crossing a constrained edge (as CGAL's mesher does;
@@ -178,6 +179,10 @@ class Builder {
     insert_input();
     if (in_.max_edge > 0) refine();
     mark_domain(cdt_);
+    if (!in_.late_points.empty()) {
+      insert_late();
+      mark_domain(cdt_);
+    }
     mark_constrained_vertices();
     emit_vertices();
     emit_triangles();
@@ -222,6 +227,52 @@ class Builder {
       stalled = now == last ? stalled + 1 : 0;
       last = now;
     }
+  }
+
+  /// The late points, after the refinement, each admissible as an extra
+  /// point is. One that falls within the snap tolerance of an interior
+  /// constrained edge (where a midpoint of that edge lands after rounding)
+  /// splits the edge at its midpoint instead: a vertex a hair beside a
+  /// constraint would leave a sliver that no flip removes.
+  void insert_late() {
+    for (const Vec3& p : in_.late_points) {
+      if (!admissible(p)) continue;
+      const Vec2 q = in_.frame.to_local(p);
+      CDT::Locate_type lt;
+      int li = 0;
+      Vertex& cell = hint_cells_[hint_cell(q)];
+      const Face f = cdt_.locate(to_cgal(q), lt, li, hint(cell));
+      if (lt == CDT::VERTEX || lt == CDT::OUTSIDE_CONVEX_HULL || lt == CDT::OUTSIDE_AFFINE_HULL || !f->is_in_domain())
+        continue;
+      const int split = near_constraint(f, q);
+      if (split == -2) continue;
+      last_ = cell = split >= 0 ? cdt_.insert(split_point(f, split), CDT::EDGE, f, split) : cdt_.insert(to_cgal(q), f);
+      // Every face the insertion made has the new vertex as a corner (it
+      // re-triangulates its conflict zone as a star), inside the domain.
+      auto fc = cdt_.incident_faces(last_), done = fc;
+      do if (!cdt_.is_infinite(fc)) fc->set_in_domain(true); while (++fc != done);
+    }
+  }
+
+  /// The edge of f whose constraint q lies within the snap tolerance of, -1
+  /// when none, -2 when q is that close to a corner of f, or the constraint
+  /// is the polygon's boundary (it must not gain points: the neighbour shares
+  /// them), or q is not near its middle.
+  int near_constraint(Face f, const Vec2& q) const {
+    for (int i = 0; i < 3; ++i)
+      if (length(from_cgal(f->vertex(i)->point()) - q) <= in_.snap_tolerance) return -2;
+    for (int i = 0; i < 3; ++i) {
+      if (!cdt_.is_constrained({f, i})) continue;
+      const Vec2 a = from_cgal(f->vertex(CDT::cw(i))->point()), b = from_cgal(f->vertex(CDT::ccw(i))->point());
+      if (segment_distance(a, b, q) > in_.snap_tolerance) continue;
+      const double t = dot(q - a, b - a) / dot(b - a, b - a);
+      const bool boundary = !in_domain(cdt_, f) || !in_domain(cdt_, f->neighbor(i));
+      return boundary || std::abs(t - 0.5) > 0.25 ? -2 : i;
+    }
+    return -1;
+  }
+  Point split_point(Face f, int i) const {
+    return CGAL::midpoint(f->vertex(CDT::cw(i))->point(), f->vertex(CDT::ccw(i))->point());
   }
 
   /// A constraint end near a boundary point becomes that point exactly: the

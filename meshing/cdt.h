@@ -17,6 +17,11 @@ struct PolygonCdtInput {
   std::vector<Vec3> boundary;   // closed loop, counter-clockwise about frame.n
   std::vector<KindedSegment> constraints;  // pairwise non-crossing
   std::vector<Vec3> interior_points;  // extra vertices to insert as they are
+  /// Vertices inserted after the refinement, which leaves the thin triangles
+  /// they make as they are (anisotropic refinement, long along the light's
+  /// level lines); one within the snap tolerance of an interior constrained
+  /// edge splits that edge at its midpoint instead.
+  std::vector<Vec3> late_points;
   double max_edge = 0;          // size bound of the refinement; <= 0: no refinement
   double min_angle_deg = 20;
   /// Constraint ends closer than this to a boundary point are snapped onto it,

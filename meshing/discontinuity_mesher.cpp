@@ -169,6 +169,10 @@ DiscontinuityMesh mesh_boundaries(const Scene& scene, const DiscontinuityBoundar
   ConformingBoundary cb(scene, conforming_tolerance(scene));
   cb.subdivide(opt.max_edge);
   for (const Vec3& p : boundaries.boundary_points) cb.add_point(p);
+  // A late point on a polygon's border is a border point, of its neighbours
+  // too (the triangulation takes only those inside).
+  for (const auto& points : opt.late_points)
+    for (const Vec3& p : points) cb.add_point(p);
   out.mesh = mesh_polygons(scene, cb, boundaries.constraints, opt, &out.meshing, &out.edges);
   out.stats.triangulation_s = t.seconds();
   return out;

@@ -30,6 +30,11 @@ struct MeshingOptions {
   /// Extra vertices per polygon (adaptive refinement puts them where the
   /// interpolation error is large); kept as they are. May be empty.
   std::vector<std::vector<Vec3>> extra_points;
+  /// Vertices per polygon inserted after the size and angle refinement, with
+  /// none around them: error-driven refinement that may stretch elements
+  /// along the light. Near an interior constrained edge a point splits it at
+  /// its middle. May be empty.
+  std::vector<std::vector<Vec3>> late_points;
   /// Discontinuity meshes: rows of vertices graded toward every contact line
   /// (an occluder standing on the receiver), at max_edge / 2^k for k = 1 ..
   /// contact_grading, on both polygons. 0: none.

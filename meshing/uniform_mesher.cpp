@@ -35,7 +35,10 @@ bool large_polygon(const Scene& scene, const ConformingBoundary& cb, int p,
   // budget in cdt.cpp counts the same way).
   const double e = opt.max_edge;
   const double by_area = e > 0 ? scene.polygons[std::size_t(p)].area / (0.43 * e * e) : 0;
-  const double extra = std::size_t(p) < opt.extra_points.size() ? double(opt.extra_points[std::size_t(p)].size()) : 0;
+  const auto count = [p](const std::vector<std::vector<Vec3>>& points) {
+    return std::size_t(p) < points.size() ? double(points[std::size_t(p)].size()) : 0.0;
+  };
+  const double extra = count(opt.extra_points) + count(opt.late_points);
   return by_area + extra + 2.0 * double(constraints.size()) + double(cb.boundary(p).size()) > kDeferredAbove;
 }
 
@@ -55,7 +58,10 @@ PolygonCdtOutput mesh_one(const Scene& scene, const ConformingBoundary& cb, int 
     in.constraints = previous->constrained_edges;
     in.interior_points = previous->free_vertices;
   }
-  else if (std::size_t(p) < opt.extra_points.size()) in.interior_points = opt.extra_points[std::size_t(p)];
+  else {
+    if (std::size_t(p) < opt.extra_points.size()) in.interior_points = opt.extra_points[std::size_t(p)];
+    if (std::size_t(p) < opt.late_points.size()) in.late_points = opt.late_points[std::size_t(p)];
+  }
   in.min_angle_deg = opt.min_angle_deg;
   in.snap_tolerance = conforming_tolerance(scene);
   try {

@@ -55,6 +55,41 @@ TEST(Cdt, ExtraPointsThatAreNotFiniteOrNotInsideAreLeftOut) {
   EXPECT_TRUE(kept) << "the one admissible extra point is a vertex";
 }
 
+TEST(Cdt, LatePointsGoInAfterTheRefinementAndSplitConstraintsAtTheirMiddle) {
+  // A coarse refined square with a D2 line: late points add exactly one
+  // vertex each and nothing around them; one an ulp beside the line's
+  // middle splits the line there (two sub-edges, still covering it); one
+  // on the border, one outside, one a hair from a vertex and a repeated one
+  // add nothing.
+  const KindedSegment line{{0.2, 0.3, 0}, {0.8, 0.3, 0}, 2};
+  const auto base = triangulate_constrained(square_with({line}, 0.5));
+  ASSERT_FALSE(base.constrained_edges.empty());
+  const KindedSegment& sub = base.constrained_edges[0];
+  PolygonCdtInput in = square_with({line}, 0.5);
+  const Vec3 thin{0.5, 0.62, 0}, beside = sub.a + (sub.b - sub.a) * 0.45 + Vec3{0, 1e-12, 0};
+  const Vec3 middle = (sub.a + sub.b) * 0.5;
+  in.late_points = {thin, {0.52, 0.62, 0}, thin, beside, {0.5, 0, 0}, {2, 2, 0}, sub.a + Vec3{1e-12, 0, 0}};
+  const auto out = triangulate_constrained(in);
+  EXPECT_NEAR(test::triangulated_area(out), 1.0, 1e-12);
+  EXPECT_EQ(out.positions.size(), base.positions.size() + 3) << "two points inside and the line's split";
+  const auto has = [&](const Vec3& p, double tol) {
+    return std::any_of(out.positions.begin(), out.positions.end(), [&](const Vec3& q) { return distance(p, q) <= tol; });
+  };
+  EXPECT_TRUE(has(thin, 0));
+  EXPECT_FALSE(has(beside, 1e-9)) << "the point beside the line splits it at its middle instead";
+  EXPECT_TRUE(has(middle, 1e-15));
+  double covered = 0;
+  for (const auto& e : out.constrained_edges) {
+    EXPECT_EQ(e.kind, 2);
+    EXPECT_NEAR(e.a.y, 0.3, 1e-15);
+    EXPECT_NEAR(e.b.y, 0.3, 1e-15);
+    covered += distance(e.a, e.b);
+  }
+  EXPECT_EQ(out.constrained_edges.size(), base.constrained_edges.size() + 1);
+  EXPECT_NEAR(covered, 0.6, 1e-12);
+  EXPECT_EQ(out.boundary_steiner.size(), base.boundary_steiner.size()) << "late points never reach the border";
+}
+
 TEST(Cdt, ConstraintEndsWithinTheSnapToleranceBecomeBoundaryPoints) {
   // Ends a hair off two corners and off a boundary point in the middle of
   // the bottom edge: each becomes that point, bitwise; an end farther off

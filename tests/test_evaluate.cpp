@@ -16,6 +16,8 @@
 #include "pipeline/evaluate.h"
 #include "pipeline/pipeline.h"
 #include "scene/obj_loader.h"
+#include "support/direct_truth.h"
+#include "support/mesh_checks.h"
 #include "support/ratchet.h"
 #include "support/run.h"
 #include "support/scene_builder.h"
@@ -161,11 +163,11 @@ TEST(VertexBudget, MoreVerticesLessErrorAndFarBelowUniform) {
   const Evaluation d = evaluate_lit_mesh(s, lit_mesh(s, budget(3000), dir), "d.ply", points(20000));
   const Evaluation u =
       evaluate_lit_mesh(s, lit_mesh(s, budget(3000, MeshMethod::uniform), dir), "u.ply", points(20000));
-  // Measured 3.18x overall and 4.07x in the penumbra when this landed.
+  // Measured 3.18x overall and 4.07x in the penumbra when this landed;
+  // 5.80x and 11.5x with the refinement by edge midpoints and centroids.
   test::ratchet_at_least("box_on_floor, 3000 vertices: uniform L1 / discontinuity L1", u.overall.l1 / d.overall.l1,
-                         3.18, 0.85, 10);
-  test::ratchet_at_least("box_on_floor, 3000 vertices: the same in the penumbra", u.penumbra.l1 / d.penumbra.l1, 4.07,
-                         0.85, 10);
+                         5.80, 0.85, 10);
+  EXPECT_GE(u.penumbra.l1 / d.penumbra.l1, 10) << "box_on_floor, 3000 vertices, in the penumbra";
 }
 
 TEST(VertexBudget, ToleranceIsMetAsMeasured) {
@@ -188,6 +190,94 @@ TEST(VertexBudget, ToleranceIsMetAsMeasured) {
               << e.overall.l1 << ", " << lit.mesh.vertex_count() << " vertices\n";
   }
 }
+
+/// The shadow scenes of scenes/ at their default meshes' vertex counts (the
+/// README's table): the budgeted discontinuity mesh against a uniform mesh
+/// given the same budget, both exact at their vertices, at the same 20,000
+/// seeded points; the factors measured when the budget's refinement became
+/// edge midpoints and centroids after the angle refinement.
+struct BudgetScene {
+  const char* name;
+  std::size_t vertices;
+  double overall, penumbra;  // uniform L1 / budget L1, as measured
+};
+
+const BudgetScene kBudgetScenes[] = {
+    {"box_on_floor", 3035, 5.95, 13.0},   {"parallel_occluder", 889, 3.87, 6.16},
+    {"rotated_triangle", 1186, 2.34, 2.79}, {"two_occluders", 2007, 2.74, 2.66},
+    {"square_light_floating_square", 1720, 1.92, 1.89}, {"cornell_box", 7736, 6.21, 8.69},
+    {"table_room", 5258, 5.22, 48.9}};
+
+void PrintTo(const BudgetScene& b, std::ostream* os) { *os << b.name << ", " << b.vertices << " vertices"; }
+
+class BudgetScenes : public ::testing::TestWithParam<BudgetScene> {};
+
+/// The mesh stage with `o`, direct light only, and the lit mesh through its PLY.
+std::pair<LitScene, Mesh> budget_run(const Scene& s, MeshCommandOptions o, const TempDir& dir) {
+  o.solver.bounces = 0;
+  LitScene lit = run_mesh_stage(s, o);
+  write_ply(dir.file("budget.ply"), lit.mesh, polygon_obj_faces(lit.scene));
+  return {std::move(lit), read_ply(dir.file("budget.ply"))};
+}
+
+/// Vertex v's radiosity against the direct light there by Monte Carlo over
+/// every light (192 x 192 jittered strata, brute-force visibility): within
+/// 1e-3, or four standard errors where the estimate is that uncertain.
+void expect_exact_at(const LitScene& lit, std::size_t v, const std::string& what) {
+  const Scene& s = lit.scene;
+  const Mesh& m = lit.mesh;
+  const int p = m.vertex_polygon[v];
+  const Vec3 x = m.positions[v] + m.side_of(v) * SceneTolerances::of(s).side_offset;
+  double truth = 0, sigma = 0;
+  for (int l : s.lights) {
+    const std::vector<int> skip{l};
+    const test::McFactor mc = test::mc_light_factor(s.polygons[std::size_t(l)], test::BruteOcclusion(s, skip), x,
+                                                    s.polygons[std::size_t(p)].normal, 192, v);
+    const double scale = double(s.material_of(p).reflectance.r) * s.material_of(l).emitted_radiosity().r;
+    truth += scale * mc.factor;
+    sigma += scale * mc.sigma;
+  }
+  const double got = double(m.radiosity[v].r) - double(s.material_of(p).emitted_radiosity().r);
+  EXPECT_NEAR(got, truth, std::max({1e-3 * truth, 4 * sigma, 1e-6}))
+      << what << ": vertex " << v << " at " << m.positions[v] << " side " << m.side_of(v);
+}
+
+TEST_P(BudgetScenes, FarBelowUniformConformingAndExactAtVertices) {
+  const BudgetScene& b = GetParam();
+  const Scene s = load_obj(test::source_path(std::string("scenes/") + b.name + ".obj"));
+  TempDir dir;
+  const auto [lit, d] = budget_run(s, budget(b.vertices), dir);
+  const Evaluation ed = evaluate_lit_mesh(s, d, "d.ply", points(20000));
+  const Evaluation eu =
+      evaluate_lit_mesh(s, budget_run(s, budget(b.vertices, MeshMethod::uniform), dir).second, "u.ply", points(20000));
+  EXPECT_LE(d.vertex_count(), b.vertices);
+  // The target, 10x in the penumbra, is asserted where it is reached.
+  test::ratchet_at_least(std::string(b.name) + ": uniform L1 / budget L1", eu.overall.l1 / ed.overall.l1, b.overall,
+                         0.85, 10);
+  const double penumbra = eu.penumbra.l1 / ed.penumbra.l1;
+  if (b.penumbra >= 10)
+    EXPECT_GE(penumbra, 10) << b.name;
+  else
+    test::ratchet_at_least(std::string(b.name) + ": the same in the penumbra", penumbra, b.penumbra, 0.85, 10);
+  // Still a conforming partition with no T-vertices, whatever the late
+  // points split (interior, constrained and border edges).
+  test::expect_valid_partition(s, lit.mesh, b.name, {s.size() * 1e-9, 1e-9, 0});
+  EXPECT_EQ(test::count_t_vertices(s, lit.mesh, 1e-9 * s.size()), 0u) << b.name;
+  // Exact at its vertices, D0 copies (one value per side) among them.
+  std::size_t copies = 0, checked = 0;
+  for (std::size_t v = 0; v < lit.mesh.vertex_count(); ++v)
+    if (lit.mesh.side_of(v) != Vec3{} ? copies++ < 6 : v % (lit.mesh.vertex_count() / 12) == 0) {
+      expect_exact_at(lit, v, b.name);
+      ++checked;
+    }
+  std::cout << "[ figures  ] " << b.name << ": " << d.vertex_count() << " vertices; L1 budget " << ed.overall.l1
+            << " uniform " << eu.overall.l1 << "; penumbra " << ed.penumbra.l1 << " / " << eu.penumbra.l1 << "; "
+            << checked << " vertices checked against Monte Carlo (" << std::min<std::size_t>(copies, 6)
+            << " D0 copies)\n";
+}
+
+INSTANTIATE_TEST_SUITE_P(Shadows, BudgetScenes, ::testing::ValuesIn(kBudgetScenes),
+                         [](const auto& info) { return std::string(info.param.name); });
 
 TEST(Evaluate, IndirectLightIsFlaggedAndDirectOnlySkipsUnlitReceivers) {
   // A ceiling beside the light, in its plane: no direct light reaches it, the

@@ -4,6 +4,8 @@
 #include "pipeline/mesh_stage.h"
 
 #include <algorithm>
+#include <array>
+#include <cstdint>
 #include <cmath>
 #include <numeric>
 
@@ -23,14 +25,28 @@ namespace {
 constexpr double kMaxElements = 2e7;
 
 /// Refinement passes allowed when a budget or a target drives them (each
-/// pass meshes again; 8 passes of centroid splits shrink an element's edges
-/// by up to 3^4, far past what the budgets that reach this point can pay).
-constexpr int kBudgetPasses = 8;
+/// pass meshes again). Each pass spends at most kPassShare of what is left
+/// of the budget: a pass that spent it all on the first, coarse estimate put
+/// vertices where the next estimate would not (measured on the seven shadow
+/// scenes at their default meshes' vertex counts: penumbra L1 1.3-1.8x
+/// lower with a share of 0.4 than with 0.9; 0.25 and 20 passes gains a few
+/// percent more for half as many passes again). 12 passes at 0.4 leave 0.2 %
+/// of a budget unspent.
+constexpr int kBudgetPasses = 12;
+constexpr double kPassShare = 0.4;
+/// The base mesh's share of a budget (boundaries and size-driven refinement;
+/// the error-driven points spend the rest): 0.35 measured best of 0.25,
+/// 0.35 and 0.5 on the same scenes.
+constexpr double kBaseShare = 0.35;
 
 /// A split triangle is assumed to keep a third of its error: a centroid
 /// split shortens its edges by about 1/sqrt(3), and the linear
 /// interpolation error falls with the square of the edge.
 constexpr double kKeptAfterSplit = 1.0 / 3.0;
+/// A split edge's part of the error is assumed to fall to a quarter: its two
+/// halves are half as long, and the error along an edge goes with the
+/// square of its length.
+constexpr double kKeptAfterBisection = 1.0 / 4.0;
 
 void check_element_budget(const Scene& s, double max_edge) {
   double area = 0;
@@ -69,15 +85,18 @@ std::vector<bool> lit_receivers(const Scene& s, const PairTable& pairs) {
   return lit;
 }
 
-/// The a posteriori error of linear interpolation of direct light, per lit
-/// triangle: the exact light at its centroid against the mean of its
-/// vertices (Cohen et al. 1986's adaptive subdivision; on a discontinuity
-/// mesh as in Lischinski, Tampieri & Greenberg 1993).
+/// The a posteriori error of linear interpolation of direct light at sample
+/// points of the lit triangles, and where a point there would lower it.
 struct ErrorEstimate {
-  std::vector<DirectQuery> centroids;  // of the lit triangles; seed: the triangle
-  std::vector<double> error;           // |exact - interpolated| at the centroid, mean of the channels
-  std::vector<double> peak;            // per polygon: its brightest vertex
-  std::vector<double> weight;          // area x error: the triangle's share of the L1 error
+  std::vector<DirectQuery> samples;  // where the exact light was taken, and where a point would go
+  std::vector<double> error;         // |exact - interpolated| there, mean of the channels
+  std::vector<double> peak;          // per polygon: its brightest vertex
+  std::vector<double> weight;        // the sample's share of the L1 error (area x error x a rule's factor)
+  /// Whether the samples are the budget's (edge midpoints, then centroids:
+  /// points after the refinement) or the threshold rule's centroids; the
+  /// triangles each sample's point would split (-1: none).
+  bool edges = false;
+  std::vector<std::array<int, 2>> sides;
   double weighted = 0;                 // sum of weight
   double norm = 0;                     // sum of area x interpolated light, the same triangles
   /// The estimated L1 error relative to the mean direct light where it falls.
@@ -93,30 +112,132 @@ struct Context {
   std::vector<bool> lit;
 };
 
-ErrorEstimate estimate_errors(const Context& c, const Mesh& mesh, int pass) {
+/// Exact direct light at every vertex of the mesh; e.peak per polygon.
+std::vector<RgbD> vertex_light(const Context& c, const Mesh& mesh, int pass, ErrorEstimate& e) {
   const std::string vertices = fmt::format("direct light (pass {})", pass);
-  const auto hv = direct_irradiance(c.scene, mesh, c.vis, c.pairs, c.dopt, &c.cache, vertices.c_str());
-  ErrorEstimate e;
+  auto hv = direct_irradiance(c.scene, mesh, c.vis, c.pairs, c.dopt, &c.cache, vertices.c_str());
   e.peak.assign(c.scene.polygons.size(), 0.0);
   for (std::size_t v = 0; v < mesh.vertex_count(); ++v) {
     double& peak = e.peak[std::size_t(mesh.vertex_polygon[v])];
     peak = std::max(peak, hv[v].mean());
   }
-  for (std::size_t t = 0; t < mesh.triangle_count(); ++t) {
-    const int p = mesh.triangle_polygon[t];
-    if (c.lit[std::size_t(p)] && e.peak[std::size_t(p)] > 0) e.centroids.push_back({mesh.triangle_centroid(t), p, t});
+  return hv;
+}
+
+bool lit_triangle(const Context& c, const Mesh& mesh, const ErrorEstimate& e, std::size_t t) {
+  const int p = mesh.triangle_polygon[t];
+  return c.lit[std::size_t(p)] && e.peak[std::size_t(p)] > 0;
+}
+
+/// An edge of the lit triangles: its ends and the triangles on either side
+/// (-1 for none: the polygon's border, whose point goes on the neighbour's
+/// border too, or one side of a D0 edge, whose vertices are copied per side).
+struct MeshEdge {
+  int a, b;
+  std::array<int, 2> sides;
+};
+
+std::vector<std::size_t> lit_triangles(const Context& c, const Mesh& mesh, const ErrorEstimate& e) {
+  std::vector<std::size_t> out;
+  for (std::size_t t = 0; t < mesh.triangle_count(); ++t)
+    if (lit_triangle(c, mesh, e, t)) out.push_back(t);
+  return out;
+}
+
+/// Each edge of the triangles once, in the order of its ends.
+std::vector<MeshEdge> edges_of(const Mesh& mesh, const std::vector<std::size_t>& triangles) {
+  std::vector<std::pair<std::uint64_t, int>> ends;  // (a, b) with a < b, and the triangle
+  for (std::size_t t : triangles)
+    for (std::size_t k = 0; k < 3; ++k) {
+      const auto a = std::uint32_t(mesh.triangles[t][k]), b = std::uint32_t(mesh.triangles[t][(k + 1) % 3]);
+      ends.push_back({std::uint64_t(std::min(a, b)) << 32 | std::max(a, b), int(t)});
+    }
+  std::sort(ends.begin(), ends.end());
+  std::vector<MeshEdge> edges;
+  for (std::size_t i = 0; i < ends.size(); ++i) {
+    const bool paired = i + 1 < ends.size() && ends[i + 1].first == ends[i].first;
+    edges.push_back({int(ends[i].first >> 32), int(ends[i].first & 0xffffffffu),
+                     {ends[i].second, paired ? ends[i + 1].second : -1}});
+    i += paired;
   }
+  return edges;
+}
+
+double mean_at(const std::vector<RgbD>& hv, const std::array<int, 3>& f) {
+  return (hv[std::size_t(f[0])] + hv[std::size_t(f[1])] + hv[std::size_t(f[2])]).mean() / 3.0;
+}
+
+/// Adds one sample's error and L1 share to the estimate.
+void add_term(ErrorEstimate& e, double error, double share, const std::array<int, 2>& sides) {
+  e.error.push_back(std::isfinite(error) ? error : 0.0);
+  e.weight.push_back(share * e.error.back());
+  e.weighted += e.weight.back();
+  e.sides.push_back(sides);
+}
+
+/// Per lit triangle, the exact light at its centroid against the mean of
+/// its vertices (Cohen et al. 1986's adaptive subdivision; on a
+/// discontinuity mesh as in Lischinski, Tampieri & Greenberg 1993).
+ErrorEstimate estimate_errors(const Context& c, const Mesh& mesh, int pass) {
+  ErrorEstimate e;
+  const std::vector<RgbD> hv = vertex_light(c, mesh, pass, e);
+  const std::vector<std::size_t> tris = lit_triangles(c, mesh, e);
+  for (std::size_t t : tris) e.samples.push_back({mesh.triangle_centroid(t), mesh.triangle_polygon[t], t});
   const std::string test = fmt::format("adaptive test (pass {})", pass);
-  const auto exact = direct_at_all(c.scene, e.centroids, c.vis, c.pairs, c.dopt, &c.cache, test.c_str());
-  for (std::size_t i = 0; i < e.centroids.size(); ++i) {  // serial: sums independent of threads
-    const auto& f = mesh.triangles[e.centroids[i].seed];
-    const double interp = (hv[std::size_t(f[0])] + hv[std::size_t(f[1])] + hv[std::size_t(f[2])]).mean() / 3.0;
-    const double area = mesh.triangle_area(e.centroids[i].seed);
-    const double err = std::abs(exact[i].mean() - interp);
-    e.error.push_back(std::isfinite(err) ? err : 0.0);
-    e.weight.push_back(area * e.error.back());
-    e.weighted += e.weight.back();
+  const auto exact = direct_at_all(c.scene, e.samples, c.vis, c.pairs, c.dopt, &c.cache, test.c_str());
+  for (std::size_t i = 0; i < tris.size(); ++i) {  // serial: sums independent of threads
+    const double interp = mean_at(hv, mesh.triangles[tris[i]]), area = mesh.triangle_area(tris[i]);
+    add_term(e, std::abs(exact[i].mean() - interp), area, {int(tris[i]), -1});
     e.norm += area * interp;
+  }
+  return e;
+}
+
+/// The a posteriori error of linear interpolation of direct light on the
+/// lit triangles, by the hierarchical basis (Bank & Smith 1993): along every
+/// edge, d = the exact light at its midpoint minus the mean of its ends. The
+/// light's quadratic part on a triangle is the sum over its edges of
+/// 4 d l_a l_b (l: barycentric coordinates), whose integral over a triangle
+/// of area A is A d / 3 per edge: an edge's share of the L1 error is
+/// |d| (A1 + A2) / 3. For a quadratic light d = e^T H e / 8, so the edge
+/// that misses most is the longest in the metric of the light's Hessian
+/// (Cao 2005), and splitting it at its middle makes elements short across a
+/// penumbra and long along it. What the quadratic part does not explain is
+/// measured at the centroid (the light there minus the linear and quadratic
+/// parts, 4/9 of the sum of d), with the cubic bubble's share 27/60 A of it:
+/// a feature inside a triangle that no edge's middle sees.
+ErrorEstimate estimate_edge_errors(const Context& c, const Mesh& mesh, int pass) {
+  ErrorEstimate e;
+  e.edges = true;
+  const std::vector<RgbD> hv = vertex_light(c, mesh, pass, e);
+  const std::vector<std::size_t> tris = lit_triangles(c, mesh, e);
+  const std::vector<MeshEdge> edges = edges_of(mesh, tris);
+  const double side = SceneTolerances::of(c.scene).side_offset;
+  const auto at = [&](int v) { return mesh.positions[std::size_t(v)] + mesh.side_of(std::size_t(v)) * side; };
+  for (const MeshEdge& m : edges)  // a D0 side's midpoint a hair inside its side, as its ends are evaluated
+    e.samples.push_back({(at(m.a) + at(m.b)) * 0.5, mesh.vertex_polygon[std::size_t(m.a)], 0});
+  for (std::size_t t : tris) e.samples.push_back({mesh.triangle_centroid(t), mesh.triangle_polygon[t], t});
+  const std::string test = fmt::format("adaptive test (pass {})", pass);
+  const auto exact = direct_at_all(c.scene, e.samples, c.vis, c.pairs, c.dopt, &c.cache, test.c_str());
+  std::vector<double> quadratic(mesh.triangle_count(), 0.0);  // per triangle: the sum of its edges' d
+  for (std::size_t i = 0; i < edges.size(); ++i) {  // serial: sums independent of threads
+    const MeshEdge& m = edges[i];
+    const double d = exact[i].mean() - 0.5 * (hv[std::size_t(m.a)] + hv[std::size_t(m.b)]).mean();
+    double area = 0;
+    for (int t : m.sides)
+      if (t >= 0) {
+        quadratic[std::size_t(t)] += d;
+        area += mesh.triangle_area(std::size_t(t));
+      }
+    add_term(e, std::abs(d), area / 3, m.sides);
+    e.samples[i].p = (mesh.positions[std::size_t(m.a)] + mesh.positions[std::size_t(m.b)]) * 0.5;  // where it splits
+  }
+  for (std::size_t k = 0; k < tris.size(); ++k) {
+    const std::size_t t = tris[k];
+    const double interp = mean_at(hv, mesh.triangles[t]);
+    add_term(e, std::abs(exact[edges.size() + k].mean() - interp - 4.0 / 9.0 * quadratic[t]),
+             27.0 / 60.0 * mesh.triangle_area(t), {int(t), -1});
+    e.norm += mesh.triangle_area(t) * interp;
   }
   return e;
 }
@@ -125,28 +246,50 @@ ErrorEstimate estimate_errors(const Context& c, const Mesh& mesh, int pass) {
 /// receiver's peak.
 std::vector<std::size_t> over_threshold(const ErrorEstimate& e, double tol) {
   std::vector<std::size_t> out;
-  for (std::size_t i = 0; i < e.centroids.size(); ++i)
-    if (e.error[i] > tol * e.peak[std::size_t(e.centroids[i].receiver)]) out.push_back(i);
+  for (std::size_t i = 0; i < e.samples.size(); ++i)
+    if (e.error[i] > tol * e.peak[std::size_t(e.samples[i].receiver)]) out.push_back(i);
   return out;
 }
 
-/// Worst first by area x error across all receivers: at most `limit`
-/// triangles, and no more than bring the estimated L1 error to `target` of
-/// the light (0: no target).
-std::vector<std::size_t> worst_first(const ErrorEstimate& e, std::size_t limit, double target) {
-  std::vector<std::size_t> order(e.centroids.size());
-  std::iota(order.begin(), order.end(), std::size_t(0));
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return e.weight[a] > e.weight[b]; });
-  double left = e.weighted;
-  std::size_t k = 0;
-  while (k < order.size() && k < limit && e.weight[order[k]] > 0 && !(target > 0 && left <= target * e.norm))
-    left -= (1 - kKeptAfterSplit) * e.weight[order[k++]];
-  order.resize(k);
-  return order;
+/// Whether a point may go in this pass: each triangle is split once a pass
+/// (its other edges are judged again on the mesh the split makes). Marks the
+/// triangles when it may.
+bool claim(const std::array<int, 2>& sides, std::vector<bool>& split) {
+  for (int t : sides)
+    if (t >= 0 && split[std::size_t(t)]) return false;
+  for (int t : sides)
+    if (t >= 0) split[std::size_t(t)] = true;
+  return true;
 }
 
+/// Worst first by area x error across all receivers: at most `limit`
+/// samples, and no more than bring the estimated L1 error to `target` of
+/// the light (0: no target).
+std::vector<std::size_t> worst_first(const ErrorEstimate& e, std::size_t triangles, std::size_t limit, double target) {
+  std::vector<std::size_t> order(e.samples.size()), chosen;
+  std::iota(order.begin(), order.end(), std::size_t(0));
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return e.weight[a] > e.weight[b]; });
+  std::vector<bool> split(triangles, false);
+  const double kept = e.edges ? kKeptAfterBisection : kKeptAfterSplit;
+  double left = e.weighted;
+  for (std::size_t k = 0; k < order.size() && chosen.size() < limit && e.weight[order[k]] > 0; ++k) {
+    if (target > 0 && left <= target * e.norm) break;
+    const std::size_t i = order[k];
+    if (e.edges && !claim(e.sides[i], split)) continue;
+    chosen.push_back(i);
+    left -= (1 - kept) * e.weight[i];
+  }
+  return chosen;
+}
+
+/// The threshold rule's centroids go in before the size and angle
+/// refinement; the budget's edge midpoints and centroids after it
+/// (MeshingOptions::late_points), so that nothing rounds out the thin
+/// elements they make.
 void add_points(const ErrorEstimate& e, const std::vector<std::size_t>& chosen, MeshingOptions& mopt) {
-  for (std::size_t i : chosen) mopt.extra_points[std::size_t(e.centroids[i].receiver)].push_back(e.centroids[i].p);
+  auto& points = e.edges ? mopt.late_points : mopt.extra_points;
+  points.resize(mopt.extra_points.size());
+  for (std::size_t i : chosen) points[std::size_t(e.samples[i].receiver)].push_back(e.samples[i].p);
 }
 
 /// The default refinement: up to options.adaptive_passes passes of the
@@ -172,7 +315,7 @@ void refine_by_threshold(const Context& c, const DiscontinuityBoundaries& bounda
 /// until it does, and the error spends the rest.
 void fit_base_to_budget(const Context& c, const DiscontinuityBoundaries& boundaries, const MeshCommandOptions& options,
                         MeshingOptions& mopt, DiscontinuityMesh& dm) {
-  const double base = 0.5 * double(options.vertex_budget);
+  const double base = kBaseShare * double(options.vertex_budget);
   for (int round = 0; round < 4 && options.max_edge <= 0 && double(dm.mesh.vertex_count()) > base; ++round) {
     mopt.max_edge *= std::sqrt(double(dm.mesh.vertex_count()) / base);
     dm = mesh_boundaries(c.scene, boundaries, mopt);
@@ -188,10 +331,11 @@ void fit_base_to_budget(const Context& c, const DiscontinuityBoundaries& boundar
 std::size_t mesh_with(const Context& c, const DiscontinuityBoundaries& boundaries, const ErrorEstimate& e,
                       std::vector<std::size_t> chosen, std::size_t budget, MeshingOptions& mopt,
                       DiscontinuityMesh& dm) {
-  const auto before = mopt.extra_points;
+  const auto before = mopt.extra_points, before_late = mopt.late_points;
   const std::size_t v0 = dm.mesh.vertex_count();
   for (int attempt = 0; attempt < 3 && !chosen.empty(); ++attempt) {
     mopt.extra_points = before;
+    mopt.late_points = before_late;
     add_points(e, chosen, mopt);
     DiscontinuityMesh next = mesh_boundaries(c.scene, boundaries, mopt);
     const std::size_t v = next.mesh.vertex_count();
@@ -203,6 +347,7 @@ std::size_t mesh_with(const Context& c, const DiscontinuityBoundaries& boundarie
     chosen.resize(std::size_t(0.9 * double(budget - std::min(budget, v0)) / std::max(per_point, 1.0)));
   }
   mopt.extra_points = before;
+  mopt.late_points = before_late;
   return 0;
 }
 
@@ -214,15 +359,15 @@ void refine_to_budget(const Context& c, const DiscontinuityBoundaries& boundarie
   const int passes = std::max(options.adaptive_passes, kBudgetPasses);
   double per_point = 1.5;  // vertices a point adds (its own, and what quality refinement adds around it)
   for (int pass = 0;; ++pass) {
-    const ErrorEstimate e = estimate_errors(c, dm.mesh, pass + 1);
+    const ErrorEstimate e = estimate_edge_errors(c, dm.mesh, pass + 1);
     lit.estimated_error = e.relative();
     const std::size_t v = dm.mesh.vertex_count();
     const bool met = options.mesh_tolerance > 0 && e.relative() <= options.mesh_tolerance;
     const bool spent = budget > 0 && double(v) >= 0.98 * double(budget);
     if (pass == passes || met || spent) break;
     const std::size_t limit =
-        budget > 0 ? std::size_t(0.9 * double(budget - std::min(budget, v)) / per_point) : e.centroids.size();
-    const std::size_t added = mesh_with(c, boundaries, e, worst_first(e, limit, options.mesh_tolerance), budget, mopt, dm);
+        budget > 0 ? std::size_t(kPassShare * double(budget - std::min(budget, v)) / per_point) : e.samples.size();
+    const std::size_t added = mesh_with(c, boundaries, e, worst_first(e, dm.mesh.triangle_count(), limit, options.mesh_tolerance), budget, mopt, dm);
     log_info("refinement pass {}: estimated direct-light error {:.4f}; {} points added worst first ({} vertices)",
              pass + 1, e.relative(), added, dm.mesh.vertex_count());
     if (added == 0) break;
