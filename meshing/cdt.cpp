@@ -45,6 +45,7 @@ using Face = CDT::Face_handle;
 using Vertex = CDT::Vertex_handle;
 
 constexpr std::uint8_t kBoundary = 3;
+constexpr double kHalfTurn = 3.14159265358979323846;
 
 // ---- Delaunay refinement with a floor -------------------------------------------
 //
@@ -446,7 +447,9 @@ class Builder {
     }
   }
 
-  void split_vertex(Vertex v, std::map<std::pair<const void*, int>, int>& corner) {
+  /// The faces around v in runs between D0 edges and the domain's boundary
+  /// (none when no D0 edge cuts the ring between two faces of the domain).
+  std::vector<std::vector<Face>> runs_around(Vertex v) const {
     std::vector<Face> ring;
     auto fc = cdt_.incident_faces(v), done = fc;
     do ring.push_back(fc); while (++fc != done);
@@ -459,25 +462,55 @@ class Builder {
       cut[k] = !in_domain(cdt_, f) || !in_domain(cdt_, g) || is_d0(f, CDT::ccw(i));
       cuts += cut[k] && in_domain(cdt_, f) && in_domain(cdt_, g);  // D0 cuts only
     }
-    if (cuts == 0) return;
+    std::vector<std::vector<Face>> runs;
+    if (cuts == 0) return runs;
     std::size_t start = 0;
     while (!cut[start]) ++start;
-    int current = -1;
     for (std::size_t n = 1; n <= ring.size(); ++n) {
       const std::size_t k = (start + n) % ring.size();
       if (!in_domain(cdt_, ring[k])) continue;
-      if (cut[(k + ring.size() - 1) % ring.size()]) {  // a new run: the first keeps the index
-        if (current < 0) {
-          current = v->info().index;
-        } else {
-          current = int(out_.positions.size());
-          out_.positions.push_back(out_.positions[std::size_t(v->info().index)]);
-          out_.side.push_back({});
-        }
-      }
-      corner[{&*ring[k], ring[k]->index(v)}] = current;
-      add_side(current, ring[k], v);
+      if (cut[(k + ring.size() - 1) % ring.size()] || runs.empty()) runs.emplace_back();
+      runs.back().push_back(ring[k]);
     }
+    return runs;
+  }
+
+  /// The angle of face f at its corner v.
+  double angle_at(Face f, Vertex v) const {
+    const int i = f->index(v);
+    const Vec2 o = from_cgal(v->point()), a = from_cgal(f->vertex(CDT::ccw(i))->point()) - o,
+               b = from_cgal(f->vertex(CDT::cw(i))->point()) - o;
+    return std::atan2(std::abs(a.x * b.y - a.y * b.x), dot(a, b));
+  }
+
+  /// One copy of v per run of faces between D0 edges, each a hair inside its
+  /// run; the first run keeps v's index. A run wider than a half-turn (the
+  /// outside of a contact footprint's corner, 270 degrees, or the end of a
+  /// contact line) gets a copy per face: the light there is discontinuous
+  /// by direction (the shadow lines of the occluder's edge fan out from the
+  /// corner, dark beside one face, lit beside the other), and one copy
+  /// evaluated along the run's mean direction leaked light into the dark
+  /// side's triangles (30 % of the unoccluded light 1 mm beside the corner).
+  void split_vertex(Vertex v, std::map<std::pair<const void*, int>, int>& corner) {
+    int current = -1;
+    for (const std::vector<Face>& run : runs_around(v)) {
+      double span = 0;
+      for (const Face f : run) span += angle_at(f, v);
+      const bool per_face = span > kHalfTurn * (1 + 1e-9);
+      for (std::size_t k = 0; k < run.size(); ++k) {
+        if (k == 0 || per_face) current = new_copy(v, current);
+        corner[{&*run[k], run[k]->index(v)}] = current;
+        add_side(current, run[k], v);
+      }
+    }
+  }
+
+  /// v's index for its first copy, a new vertex at its position after.
+  int new_copy(Vertex v, int current) {
+    if (current < 0) return v->info().index;
+    out_.positions.push_back(out_.positions[std::size_t(v->info().index)]);
+    out_.side.push_back({});
+    return int(out_.positions.size()) - 1;
   }
 
   void add_side(int idx, Face f, Vertex v) {

@@ -203,10 +203,10 @@ struct BudgetScene {
 };
 
 const BudgetScene kBudgetScenes[] = {
-    {"box_on_floor", 3035, 5.95, 13.0},   {"parallel_occluder", 889, 3.87, 6.16},
+    {"box_on_floor", 3035, 5.85, 12.9},   {"parallel_occluder", 889, 3.88, 6.16},
     {"rotated_triangle", 1186, 2.34, 2.79}, {"two_occluders", 2007, 2.74, 2.66},
-    {"square_light_floating_square", 1720, 1.92, 1.89}, {"cornell_box", 7736, 6.21, 8.69},
-    {"table_room", 5258, 5.22, 48.9}};
+    {"square_light_floating_square", 1720, 1.92, 1.89}, {"cornell_box", 7736, 6.09, 8.50},
+    {"table_room", 5258, 5.14, 46.4}};
 
 void PrintTo(const BudgetScene& b, std::ostream* os) { *os << b.name << ", " << b.vertices << " vertices"; }
 
@@ -278,6 +278,24 @@ TEST_P(BudgetScenes, FarBelowUniformConformingAndExactAtVertices) {
 
 INSTANTIATE_TEST_SUITE_P(Shadows, BudgetScenes, ::testing::ValuesIn(kBudgetScenes),
                          [](const auto& info) { return std::string(info.param.name); });
+
+TEST(VertexBudget, CornellBoxDirectLightWithinOnePercentL2At5000Vertices) {
+  // The target: relative L2 (RMS error over the mean exact B) within 1 %
+  // overall and 2 % in the penumbra with at most 5,000 vertices; a uniform
+  // mesh of the same budget, for scale, misses by several percent.
+  const Scene s = load_obj(test::source_path("scenes/cornell_box.obj"));
+  TempDir dir;
+  const Mesh d = lit_mesh(s, budget(5000), dir);
+  const Evaluation e = evaluate_lit_mesh(s, d, "d.ply", points(20000));
+  const Evaluation u = evaluate_lit_mesh(s, lit_mesh(s, budget(5000, MeshMethod::uniform), dir), "u.ply", points(20000));
+  EXPECT_LE(d.vertex_count(), 5000u);
+  EXPECT_LT(e.overall.l2, 0.01);
+  EXPECT_LT(e.penumbra.l2, 0.02);
+  EXPECT_GT(u.overall.l2, 5 * e.overall.l2);
+  std::cout << "[ figures  ] cornell_box, 5000 vertices: relative L2 " << e.overall.l2 << " overall, "
+            << e.penumbra.l2 << " in the penumbra (" << d.vertex_count() << " vertices); uniform " << u.overall.l2
+            << " and " << u.penumbra.l2 << "\n";
+}
 
 TEST(Evaluate, IndirectLightIsFlaggedAndDirectOnlySkipsUnlitReceivers) {
   // A ceiling beside the light, in its plane: no direct light reaches it, the

@@ -208,16 +208,15 @@ TEST(ArtifactUnresolvedDiscontinuities, ExactValueBesideTheContactCorners) {
   // The same along the whole lines. At a corner of the footprint the light
   // outside is discontinuous by direction: the shadow lines of the box's
   // vertical edge fan out from the corner, dark on one face's side, lit on
-  // the other's. The mesh has one vertex copy per side there (the outside
-  // copy evaluated a hair along the mean direction of its triangles), so
-  // the triangles at the corner interpolate one value across the fan.
-  // Measured: discontinuity 30 % (0.313 against 0.0133 W/m^2 beside the
-  // shadowed face, at t = 0.988 along line 1), uniform 52 %; earlier 37 %.
+  // the other's. The mesh gives each triangle of the 270-degree fan outside
+  // its own copy of the corner, evaluated a hair inside that triangle.
+  // Measured: discontinuity 2.0 % (0.0333 against 0.0133 W/m^2 beside the
+  // shadowed face, at t = 0.988 along line 1), uniform 39 %; with one copy
+  // for the whole fan (evaluated along its mean direction) 30 %, earlier 37 %.
   const SideErrors e = side_errors(0, "whole lines");
-  constexpr double kTarget = 0.02, kToday = 0.30;
+  constexpr double kTarget = 0.02, kToday = 0.0201;
   EXPECT_GT(e.u, kTarget) << "the uniform mesh must show the artifact the test is for";
-  // Light leaks along the contact line next to a footprint corner (product
-  // bug): a ratchet on today's level until the corner is resolved.
+  // What light still leaks beside a corner: a ratchet on today's level.
   test::ratchet_at_most("light leaking beside the contact-footprint corners, worst error / unoccluded light (" +
                             e.wd + ")",
                         e.d, kToday, 1.1, kTarget);

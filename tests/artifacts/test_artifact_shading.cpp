@@ -9,7 +9,9 @@
 //  - no T-vertex between neighbouring polygons (every vertex on a shared
 //    stretch of outline has a vertex of the neighbour at its position) and
 //    no crack inside a polygon (an edge used by one triangle only lies on the
-//    outline or on a contact line);
+//    outline or on a contact line, or comes from a contact corner, whose fan
+//    of triangles outside has a copy per triangle: the light's limit there
+//    depends on the direction);
 //  - vertex copies inside a polygon only on contact (D0) lines;
 //  - across the seams between coplanar tiles, off the contact lines, the
 //    copies at each position have one value.
@@ -71,6 +73,7 @@ std::optional<Segment> overlap(const Segment& a, const Segment& b) {
 struct Shading {
   std::size_t t_vertices = 0;     // vertices on a shared stretch with no neighbour vertex there
   std::size_t cracks = 0;         // open edges inside a polygon, off the outline and the contact lines
+  std::size_t corner_fan_edges = 0;  // open edges from a contact corner's per-triangle copies (expected)
   std::size_t stray_splits = 0;   // positions with copies inside a polygon off the contact lines
   std::size_t seam_positions = 0; // positions compared across coplanar seams
   double worst_jump = 0;          // largest |B_p - B_q| there, relative to the floor's peak
@@ -192,7 +195,24 @@ void count_stray_splits(const MeshView& mv, std::size_t p, Shading& f, std::ostr
   }
 }
 
-/// 4. Edges of polygon p used by one triangle only, off its outline and the contact lines.
+/// A corner of the contact lines: the end of one, or where two meet at an
+/// angle (a footprint's corner). The light's limit there depends on the
+/// direction it is approached from, and the mesher gives each triangle of
+/// the fan outside a corner its own copy.
+bool contact_corner(const MeshView& mv, const Vec3& x) {
+  std::vector<Vec3> directions;
+  for (const Segment& r : mv.contacts)
+    for (int k = 0; k < 2; ++k)
+      if (distance(r[std::size_t(k)], x) <= kTol) directions.push_back(normalize(r[std::size_t(1 - k)] - x));
+  if (directions.size() == 1) return true;
+  for (std::size_t i = 0; i < directions.size(); ++i)
+    for (std::size_t j = i + 1; j < directions.size(); ++j)
+      if (length(cross(directions[i], directions[j])) > 1e-6) return true;
+  return false;
+}
+
+/// 4. Edges of polygon p used by one triangle only, off its outline and the
+/// contact lines, but those from a contact corner's copies (counted apart).
 void count_cracks(const MeshView& mv, std::size_t p, const EdgeUse& edge_use, Shading& f, std::ostringstream& where) {
   const auto ring = outline(mv.scene.polygons[p]);
   for (const auto& [e, n] : edge_use) {
@@ -201,7 +221,11 @@ void count_cracks(const MeshView& mv, std::size_t p, const EdgeUse& edge_use, Sh
     bool along = false;
     for (const Segment& r : ring) along |= on_segment(r, s[0]) && on_segment(r, s[1]);
     for (const Segment& r : mv.contacts) along |= on_segment(r, s[0]) && on_segment(r, s[1]);
-    if (!along && ++f.cracks <= 3) where << " crack " << s[0] << " - " << s[1] << " in polygon " << p << ";";
+    if (along) continue;
+    if (contact_corner(mv, s[0]) || contact_corner(mv, s[1]))
+      ++f.corner_fan_edges;
+    else if (++f.cracks <= 3)
+      where << " crack " << s[0] << " - " << s[1] << " in polygon " << p << ";";
   }
 }
 
@@ -221,7 +245,8 @@ Shading measure(const Mesh& m, const Scene& scene) {
 
 std::string describe(const Shading& f) {
   std::ostringstream os;
-  os << std::setprecision(3) << f.t_vertices << " T-vertices, " << f.cracks << " cracks, " << f.stray_splits
+  os << std::setprecision(3) << f.t_vertices << " T-vertices, " << f.cracks << " cracks (and " << f.corner_fan_edges
+     << " edges of contact corners' per-triangle copies), " << f.stray_splits
      << " splits off the contact lines, worst jump across coplanar seams " << f.worst_jump << " of the floor's peak ("
      << f.seam_positions << " seam positions)" << f.where;
   return os.str();
@@ -330,6 +355,7 @@ TEST(ArtifactShadingDiscontinuities, NoTVerticesCracksOrSplitsOffContactLines) {
   figure("D uniform (" + std::to_string(r.uniform_vertices) + " tile vertices): " + describe(u));
   EXPECT_EQ(d.t_vertices, 0u) << d.where;
   EXPECT_EQ(d.cracks, 0u) << d.where;
+  EXPECT_GT(d.corner_fan_edges, 0u) << "the box's footprint corners have a copy per triangle outside";
   EXPECT_EQ(d.stray_splits, 0u) << d.where;
   EXPECT_GT(d.seam_positions, 20u);
   EXPECT_EQ(u.bad(), 0u) << "the uniform mesher is conforming: " << u.where;

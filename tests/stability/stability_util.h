@@ -345,13 +345,23 @@ inline VertexMatch compare_shared_vertices(const Scene& a, const Mesh& ma, const
     if (!(a.material_of(p).reflectance.r > 0)) continue;  // the lights' own radiosity is E everywhere
     ++out.total;
     const Vec3 x = (mb.positions[v] - offset) * (1 / scale);
-    std::size_t found = SIZE_MAX;
+    // Of the copies at x, the one whose side points most nearly the same
+    // way. More than two copies make a contact corner, whose copies take the
+    // light's limit along their own triangles, which two meshes need not
+    // share: not compared.
+    std::size_t found = SIZE_MAX, copies = 0;
+    double best = 0;
     index[std::size_t(p)].near(x, x, tol, [&](std::size_t u) {
-      if (found == SIZE_MAX && distance(ma.positions[u], x) <= tol && dot(ma.side_of(u), mb.side_of(v)) >= 0 &&
-          (length2(ma.side_of(u)) > 0) == (length2(mb.side_of(v)) > 0))
+      if (distance(ma.positions[u], x) > tol) return;
+      ++copies;
+      const double along = dot(ma.side_of(u), mb.side_of(v));
+      if (along >= 0 && (length2(ma.side_of(u)) > 0) == (length2(mb.side_of(v)) > 0) &&
+          (found == SIZE_MAX || along > best)) {
         found = u;
+        best = along;
+      }
     });
-    if (found == SIZE_MAX) continue;
+    if (found == SIZE_MAX || copies > 2) continue;
     ++out.matched;
     const double ba = double(ma.radiosity[found].r), bb = double(mb.radiosity[v].r);
     const double err = std::abs(bb - ba);
