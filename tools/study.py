@@ -69,6 +69,8 @@ def sweeps(scene, quick):
             "tolerances": [1e-1, 1e-3],
             "tolerance_edge": 1.5,
             "spp": [1, 4, 16],
+            "budgets": [0.5, 1],
+            "mesh_tolerances": [4e-3, 1e-3],
         }
     return {
         "direct_uniform": [4, 3, 2, 1.5, 1, 0.7, 0.5],
@@ -84,6 +86,10 @@ def sweeps(scene, quick):
         "tolerance_edge": 1.5 if room else 1,
         # Squares: the pixel loop rounds spp up to side x side.
         "spp": [1, 4, 9, 16, 36, 64, 144, 256],
+        # --vertices N as multiples of the default uniform mesh's vertex count,
+        # for the budgeted discontinuity mesh and the uniform mesh alike.
+        "budgets": [0.5, 1, 2, 4],
+        "mesh_tolerances": [4e-3, 2e-3, 1e-3, 5e-4],
     }
 
 
@@ -153,7 +159,7 @@ class Runner:
         vals = {}
         for line in r[2].splitlines():
             k, _, v = line.partition(" ")
-            vals[k] = float(v)
+            vals[k] = float(v.split()[0])  # "worst_8x8_block 0.36 at 80 64": the value first
         return {"img_err": vals.get("mean_relative_error"),
                 "img_err_blocks": vals.get("mean_relative_error_8x8_blocks"),
                 "img_ratio": vals.get("mean_ratio")}
@@ -180,6 +186,10 @@ def mesh_flags(row):
         f += ["--no-trim"]
     if row.get("tolerance") and row["tolerance"] != DEFAULT_TOLERANCE:
         f += ["--tolerance", repr(row["tolerance"])]
+    if row.get("vertex_budget"):
+        f += ["--vertices", str(row["vertex_budget"])]
+    if row.get("mesh_tolerance"):
+        f += ["--mesh-tolerance", repr(row["mesh_tolerance"])]
     return f
 
 
@@ -193,6 +203,10 @@ def tag_of(row):
         parts.append("notrim")
     if row.get("tolerance") and row["tolerance"] != DEFAULT_TOLERANCE:
         parts.append(f"t{row['tolerance']:g}")
+    if row.get("vertex_budget"):
+        parts.append(f"v{row['vertex_budget']}")
+    if row.get("mesh_tolerance"):
+        parts.append(f"mt{row['mesh_tolerance']:g}")
     if row.get("spp") and row["kind"] == "pathtracer":
         parts = [row["kind"], f"spp{row['spp']}"]
     return "_".join(parts)
@@ -257,17 +271,20 @@ def run_pathtracer(R, scene, obj, row, work, ref):
     return row
 
 
-def default_edge(R, scene, obj, work):
-    """The scene's default max-edge (size / 24), from the report of a cheap
-    uniform direct-only run."""
+def probe(R, scene, obj, work):
+    """The scene's default max-edge (size / 24) and the vertex count of its
+    uniform mesh there, from the report of a cheap uniform direct-only run."""
     rep, ply = work / "probe.report.json", work / "probe.ply"
     r = R.run(["mesh", str(obj), "-o", str(ply), "--bounces", "0", "--mesh", "uniform", "--report", str(rep),
                "--quiet"], f"{scene} probe")
     ply.unlink(missing_ok=True)
-    return None if r is None else json.loads(rep.read_text())["mesh"]["max_edge"]
+    if r is None:
+        return None, None
+    j = json.loads(rep.read_text())
+    return j["mesh"]["max_edge"], j["counts"]["vertices"]
 
 
-def plan(scene, d, quick, hierarchical):
+def plan(scene, d, v0, quick, hierarchical):
     s = sweeps(scene, quick)
     rows = []
 
@@ -287,6 +304,12 @@ def plan(scene, d, quick, hierarchical):
         add("direct", "discontinuity --no-trim", "discontinuity", m, trim=False)
     for m, n in s["direct_adaptive"]:
         add("direct", f"discontinuity --adaptive {n}", "discontinuity", m, adaptive=n)
+    for b in s["budgets"]:
+        n = int(round(v0 * b))
+        add("direct", "discontinuity --vertices", "discontinuity", vertex_budget=n)
+        add("direct", "uniform --vertices", "uniform", vertex_budget=n)
+    for t in s["mesh_tolerances"]:
+        add("direct", "discontinuity --mesh-tolerance", "discontinuity", mesh_tolerance=t)
     # Full runs name their solver: progressive shooting (where --tolerance
     # applies), and hierarchical radiosity where the executable has it.
     for m in s["full_uniform"]:
@@ -313,7 +336,8 @@ def plan(scene, d, quick, hierarchical):
 # ---------------------------------------------------------------------------
 # Output: CSV, Markdown tables, plots.
 
-COLUMNS = ["scene", "kind", "method", "mesh", "solver", "max_edge", "edge_multiple", "adaptive", "trim", "tolerance", "spp",
+COLUMNS = ["scene", "kind", "method", "mesh", "solver", "max_edge", "edge_multiple", "adaptive", "trim", "tolerance",
+           "vertex_budget", "mesh_tolerance", "spp",
            "spp_effective", "elements", "vertices", "cpu_s", "wall_s", "t_load", "t_mesh", "t_direct", "t_solve", "t_render", "t_total",
            "iterations", "residual", "l1", "l2", "max", "pen_l1", "pen_l2", "pen_max", "points", "pen_points",
            "mean_exact_B", "img_err", "img_err_blocks", "img_ratio", "pt_seconds_at_equal_error"]
@@ -363,6 +387,15 @@ def write_markdown(path, rows, args, machine):
                 L.append(f"| {s} | {r['method']} | {fmt(r.get('max_edge'), '.4g')} | {r['elements']} | "
                          f"{fmt(r['cpu_s'], '.2f')} | {fmt(r['wall_s'], '.2f')} | {fmt(r['l1'])} | {fmt(r['l2'])} | {fmt(r['max'])} | "
                          f"{fmt(r['pen_l1'])} | {fmt(r['pen_l2'])} | {r['pen_points']} |")
+    L += ["", "## Error per vertex", "",
+          "Least-squares slope of log L1 against log vertices per direct-only curve (an optimal linear mesh "
+          "of a smooth light approaches −1; uniform meshes −1 only where the light is smooth everywhere).", "",
+          "| scene | mesh | runs | vertices | slope, all | slope, penumbra |", "|---|---|---|---|---|---|"]
+    for s in scenes:
+        for method, sel in direct_curves(rows, s).items():
+            if len(sel) >= 2:
+                L.append(f"| {s} | {method} | {len(sel)} | {sel[0]['vertices']}–{sel[-1]['vertices']} | "
+                         f"{fmt(slope(sel, 'l1'), '.2f')} | {fmt(slope(sel, 'pen_l1'), '.2f')} |")
     L += ["", "## Full solution (`render`) and path tracer against the converged reference", "",
           "Image error: mean relative error per pixel (Σ|a − b| / Σ|b|) and over 8×8 blocks. "
           "PT CPU s at equal error: CPU time the path tracer needs for the same per-pixel error "
@@ -387,6 +420,9 @@ def write_markdown(path, rows, args, machine):
 
 STYLE = {
     "uniform": ("tab:blue", "o"),
+    "uniform --vertices": ("tab:gray", "o"),
+    "discontinuity --vertices": ("tab:brown", "*"),
+    "discontinuity --mesh-tolerance": ("tab:purple", "X"),
     "discontinuity": ("tab:red", "s"),
     "discontinuity --no-trim": ("tab:orange", "v"),
     "path tracer": ("black", "x"),
@@ -411,7 +447,46 @@ def refinement(r):
     """Curves join their points in order of refinement (coarse to fine),
     not of time, so noisy timings show as such."""
     num = lambda k, default: default if r.get(k) in (None, "") else float(r[k])
-    return (-num("max_edge", 0), num("adaptive", 0), -num("tolerance", DEFAULT_TOLERANCE), num("spp", 0))
+    return (-num("max_edge", 0), num("adaptive", 0), -num("tolerance", DEFAULT_TOLERANCE), num("vertex_budget", 0),
+            -num("mesh_tolerance", 0), num("spp", 0))
+
+
+def slope(rows, key):
+    """Least-squares slope of log(key) against log(vertices): an optimal
+    linear mesh of a smooth light approaches -1 (error ~ 1/N)."""
+    pts = [(math.log(r["vertices"]), math.log(r[key])) for r in rows if r.get(key) and r.get("vertices")]
+    if len(pts) < 2:
+        return None
+    mx = sum(x for x, _ in pts) / len(pts)
+    my = sum(y for _, y in pts) / len(pts)
+    sxx = sum((x - mx) ** 2 for x, _ in pts)
+    return None if sxx == 0 else sum((x - mx) * (y - my) for x, y in pts) / sxx
+
+
+def direct_curves(rows, scene):
+    """Direct-only rows of a scene by method, coarse to fine."""
+    out = {}
+    for r in sorted(rows, key=refinement):
+        if r["scene"] == scene and r["kind"] == "direct" and r.get("l1"):
+            out.setdefault(r["method"], []).append(r)
+    return out
+
+
+def plot_per_vertex(ax, rows, scene):
+    """Error against vertices, each curve's fitted slope in its label."""
+    for method, sel in direct_curves(rows, scene).items():
+        if len(sel) < 2:
+            continue
+        col, mk = style(method)
+        v = [r["vertices"] for r in sel]
+        k = slope(sel, "pen_l1")
+        ax.plot(v, [r["l1"] for r in sel], marker=mk, color=col, lw=1.4, ms=5,
+                label=f"{method}: all (slope {slope(sel, 'l1'):.2f})")
+        ax.plot(v, [r["pen_l1"] for r in sel], marker=mk, color=col, ls="--", lw=1.0, ms=4, mfc="none",
+                label=f"{method}: penumbra" + (f" ({k:.2f})" if k is not None else ""))
+    ax.set_title(f"{scene}: direct only, error per vertex", fontsize=9)
+    ax.set_xlabel("vertices of the lit mesh")
+    ax.set_ylabel("L1 error / mean exact B")
 
 
 def plot(rows, out_base, args):
@@ -419,7 +494,7 @@ def plot(rows, out_base, args):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     scenes = list(dict.fromkeys(r["scene"] for r in rows))
-    fig, axes = plt.subplots(2, len(scenes), figsize=(4.6 * len(scenes), 8.6), squeeze=False)
+    fig, axes = plt.subplots(3, len(scenes), figsize=(4.6 * len(scenes), 12.9), squeeze=False)
     for c, s in enumerate(scenes):
         ax = axes[0][c]
         for method in dict.fromkeys(r["method"] for r in rows if r["scene"] == s and r["kind"] != "direct"):
@@ -445,7 +520,8 @@ def plot(rows, out_base, args):
         ax.set_title(f"{s}: direct only vs exact direct light", fontsize=9)
         ax.set_xlabel(f"CPU time of mesh --bounces 0 at --threads {args.threads} (s)")
         ax.set_ylabel("L1 error / mean exact B")
-        for ax in (axes[0][c], axes[1][c]):
+        plot_per_vertex(axes[2][c], rows, s)
+        for ax in (axes[0][c], axes[1][c], axes[2][c]):
             ax.set_xscale("log")
             ax.set_yscale("log")
             ax.grid(True, which="both", alpha=0.3)
@@ -543,11 +619,11 @@ def main():
         log(f"[{si + 1}/{len(scenes)}] {scene}")
         work = out / "runs" / scene
         work.mkdir(parents=True, exist_ok=True)
-        d = default_edge(R, scene, obj, work)
+        d, v0 = probe(R, scene, obj, work)
         ref = R.reference(scene, obj)
         if d is None or ref is None:
             continue
-        rows = plan(scene, d, args.quick, R.hierarchical)
+        rows = plan(scene, d, v0, args.quick, R.hierarchical)
         log(f"  default max-edge {d:.4g}; {len(rows)} runs")
         for k, row in enumerate(rows):
             label = f"{row['kind']:10s} {row['method']}" + (f" max-edge {row['max_edge']:g}" if "max_edge" in row else "") \

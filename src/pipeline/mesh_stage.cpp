@@ -28,10 +28,10 @@ constexpr double kMaxElements = 2e7;
 /// pass meshes again). Each pass spends at most kPassShare of what is left
 /// of the budget: a pass that spent it all on the first, coarse estimate put
 /// vertices where the next estimate would not (measured on the seven shadow
-/// scenes at their default meshes' vertex counts: penumbra L1 1.3-1.8x
-/// lower with a share of 0.4 than with 0.9; 0.25 and 20 passes gains a few
-/// percent more for half as many passes again). 12 passes at 0.4 leave 0.2 %
-/// of a budget unspent.
+/// scenes at their default meshes' vertex counts: penumbra L1 1.16-1.9x
+/// lower with a share of 0.4 than with 0.9; a share of 0.25 over 20 passes
+/// changed it by -2 % to +9 % for two thirds more meshing). 12 passes at 0.4
+/// leave 0.6^12, 0.2 %, of a budget unspent.
 constexpr int kBudgetPasses = 12;
 constexpr double kPassShare = 0.4;
 /// The base mesh's share of a budget (boundaries and size-driven refinement;
