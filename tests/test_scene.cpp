@@ -219,6 +219,64 @@ TEST(ObjLoader, PolygonWithFiveVerticesStaysOnePolygon) {
   EXPECT_TRUE(near(s.polygons[0].normal, {0, 0, 1}, 1e-12));
 }
 
+/// The floor (line 7) and whatever else `more` adds, in grey.
+std::string floor_with(const std::string& more) {
+  return "mtllib s.mtl\nusemtl grey\n"
+         "v 0 0 0\nv 4 0 0\nv 4 4 0\nv 0 4 0\n"
+         "f 1 2 3 4\n" +
+         more;
+}
+
+double area_of_face(const Scene& s, int obj_face) {
+  double a = 0;
+  for (const ScenePolygon& p : s.polygons) a += p.obj_face == obj_face ? p.area : 0.0;
+  return a;
+}
+
+TEST(ObjLoader, ACoplanarRugCoversTheFloorUnderIt) {
+  // A 2 x 1 rug lying on a 4 x 4 floor, both facing up: the floor keeps only
+  // what the rug does not cover (14 m^2, in convex pieces that tile it); a
+  // second rug overlapping the first covers only more floor; warned once.
+  TempDir d;
+  d.write("s.mtl", kGreyMtl);
+  const std::string obj = d.write(
+      "s.obj", floor_with("v 1 1 0\nv 3 1 0\nv 3 2 0\nv 1 2 0\nf 5 6 7 8\n"
+                          "v 2.5 1.5 0\nv 3.5 1.5 0\nv 3.5 2.5 0\nv 2.5 2.5 0\nf 9 10 11 12\n"));
+  std::vector<std::string> warnings;
+  const Scene s = load_obj(obj, {}, &warnings);
+  EXPECT_NEAR(area_of_face(s, 0), 16 - 2 - 0.75, 1e-12) << "the floor minus both rugs (they overlap by 0.25)";
+  EXPECT_NEAR(area_of_face(s, 1), 2 - 0.25, 1e-12) << "the larger rug minus the smaller on it";
+  EXPECT_NEAR(area_of_face(s, 2), 1, 1e-12);
+  for (const ScenePolygon& p : s.polygons) {
+    EXPECT_TRUE(near(p.normal, {0, 0, 1}, 1e-12));
+    EXPECT_GE(p.vertices.size(), 3u);
+    for (std::size_t i = 0; i < p.vertices.size(); ++i)
+      EXPECT_GT(distance(p.vertices[i], p.vertices[(i + 1) % p.vertices.size()]), 1e-9) << "no repeated vertex";
+  }
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_NE(warnings[0].find("covers part of the face at line 7"), std::string::npos) << warnings[0];
+  EXPECT_NE(warnings[0].find("3 such overlaps"), std::string::npos) << warnings[0];
+}
+
+TEST(ObjLoader, TouchingOppositeOrDuplicatedCoplanarFaces) {
+  TempDir d;
+  d.write("s.mtl", kGreyMtl);
+  // A tile beside the floor sharing its edge, and a face under the floor
+  // facing down: nothing covers anything.
+  std::vector<std::string> warnings;
+  const Scene side = load_obj(
+      d.write("a.obj", floor_with("v 4 0 0\nv 6 0 0\nv 6 4 0\nv 4 4 0\nf 5 6 7 8\n"
+                                  "v 1 1 0\nv 3 1 0\nv 3 3 0\nv 1 3 0\nf 12 11 10 9\n")),
+      {}, &warnings);
+  EXPECT_EQ(side.polygons.size(), 3u);
+  EXPECT_TRUE(warnings.empty());
+  // The floor twice: the later copy lies on top, the earlier is covered whole.
+  const Scene twice = load_obj(d.write("b.obj", floor_with("f 1 2 3 4\n")), {}, &warnings);
+  ASSERT_EQ(twice.polygons.size(), 1u);
+  EXPECT_EQ(twice.polygons[0].obj_face, 1);
+  EXPECT_EQ(warnings.size(), 1u);
+}
+
 TEST(ObjLoader, ConsecutiveDuplicateVerticesAreRemoved) {
   TempDir d;
   d.write("s.mtl", kGreyMtl);

@@ -374,6 +374,36 @@ Scene room_with_a_flush_light() {
   return sb.build();
 }
 
+/// A 4 x 4 floor under a 1 m light at 3 m with a 1.6 x 1.2 red rug on it,
+/// the rug's plane `lift` above the floor's.
+Scene floor_with_rug(const test::TempDir& dir, double lift) {
+  dir.write("rug.mtl", "newmtl white\nKd 0.5 0.5 0.5\nnewmtl red\nKd 0.6 0.1 0.1\n"
+                       "newmtl light\nKd 0 0 0\nKe 10 10 10\n");
+  const std::string y = std::to_string(lift);
+  return load_obj(dir.write("rug.obj", "mtllib rug.mtl\n"
+                                       "v -2 0 -2\nv 2 0 -2\nv 2 0 2\nv -2 0 2\n"
+                                       "v -0.8 " + y + " -0.6\nv 0.8 " + y + " -0.6\nv 0.8 " + y + " 0.6\nv -0.8 " +
+                                       y + " 0.6\n"
+                                       "v -0.5 3 -0.5\nv 0.5 3 -0.5\nv 0.5 3 0.5\nv -0.5 3 0.5\n"
+                                       "usemtl white\nf 1 4 3 2\nusemtl red\nf 5 8 7 6\nusemtl light\nf 9 10 11 12\n"));
+}
+
+TEST(Solver, ARugOnTheFloorAbsorbsWhatARugJustAboveItDoes) {
+  // Coplanar with the floor, the rug covers it: the floor under it is left
+  // out (a rug lifted off the floor shades it, to the same effect). Both
+  // being lit over the overlap gained 17 % of the absorbed power. Shooting,
+  // whose accounting is exact to its tolerance, on both.
+  test::TempDir dir;
+  MeshCommandOptions o;
+  o.solver.method = SolverMethod::shooting;
+  o.max_edge = 0.4;
+  o.adaptive_passes = 0;
+  const double on = run_mesh_stage(floor_with_rug(dir, 0), o).solve.absorbed.mean();
+  const double above = run_mesh_stage(floor_with_rug(dir, 1e-3), o).solve.absorbed.mean();
+  EXPECT_NEAR(on, above, 1e-3 * above);
+  std::cout << "[ figures  ] absorbed with the rug on the floor " << on << " W, 1 mm above it " << above << " W\n";
+}
+
 TEST(Solver, ClosedUnoccludedRoomLetsNothingEscape) {
   // Unlike the furnace, the radiosity varies (bright under the light, dark in
   // the corners), so a solve that sends a coarse element's mean radiosity

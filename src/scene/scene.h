@@ -71,4 +71,13 @@ struct SceneTolerances {
   static SceneTolerances of(const Scene& scene);
 };
 
+/// Coplanar polygons facing the same way that overlap (a rug on a floor, a
+/// decal, a face duplicated in the file) would both be lit over the overlap
+/// and both reflect it: the smaller lies on top (the later one when equal),
+/// and the larger is replaced by the convex pieces of it that nothing
+/// covers (same face, line and material; none when it is covered whole).
+/// Polygons that only touch along an edge are left as they are. Warns once
+/// (into `warnings` too, when given); returns the overlaps resolved.
+std::size_t remove_covered_parts(Scene& scene, std::vector<std::string>* warnings = nullptr);
+
 }  // namespace penumbra
