@@ -147,7 +147,8 @@ if(PENUMBRA_FUZZ)
   set(PENUMBRA_SANITIZE -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
   # The readers and what they call, instrumented; tinyobjloader compiled in.
   add_library(penumbra_fuzz_inputs STATIC
-    src/scene/obj_loader.cpp src/scene/camera.cpp src/scene/scene.cpp src/geometry/polygon.cpp
+    src/scene/obj_loader.cpp src/scene/camera.cpp src/scene/scene.cpp src/scene/coplanar.cpp src/geometry/polygon.cpp
+    src/geometry/box_tree.cpp
     src/geometry/vec.cpp src/geometry/mesh.cpp src/util/log.cpp src/util/text_file.cpp src/render/camera.cpp
     src/io/ply.cpp src/io/gltf.cpp src/io/png.cpp src/io/exr.cpp src/io/image.cpp src/io/atomic_file.cpp
     tools/fuzz/tinyobj_impl.cpp)
