@@ -1,6 +1,7 @@
 // The discontinuity mesher (Heckbert 1992; Lischinski, Tampieri & Greenberg
 // 1992): shadow boundaries traced per (light, receiver) pair, arranged exactly
 // per receiver, then meshed as constraints.
+#include <algorithm>
 #include <array>
 #include <set>
 #include <span>
@@ -8,6 +9,7 @@
 
 #include <tbb/parallel_for.h>
 
+#include "geometry/polygon.h"
 #include "meshing/arrangement.h"
 #include "meshing/polygon_mesher.h"
 #include "visibility/shaft.h"
@@ -47,6 +49,59 @@ void trace_all(const Scene& scene, const Visibility& vis, const std::vector<Pair
     out.stats.eee_candidate_pairs += jobs[k].occluders->size() >= 2;
   }
   out.stats.pairs_traced = jobs.size();
+}
+
+/// The parts of [a, b] inside a simple 2D loop: cut at every crossing of
+/// its edges, each piece kept when its middle is inside.
+std::vector<std::array<Vec2, 2>> inside_parts(const Vec2& a, const Vec2& b, const std::vector<Vec2>& loop) {
+  std::vector<double> cuts{0.0, 1.0};
+  const Vec2 d = b - a;
+  for (std::size_t i = 0, k = loop.size(); i < k; ++i) {
+    const Vec2 &p = loop[i], e = loop[(i + 1) % k] - loop[i];
+    const double den = cross(d, e);
+    if (den == 0) continue;  // parallel: the ends of other edges cut there
+    const double t = cross(p - a, e) / den, u = cross(p - a, d) / den;
+    if (t > 0 && t < 1 && u >= 0 && u <= 1) cuts.push_back(t);
+  }
+  std::sort(cuts.begin(), cuts.end());
+  std::vector<std::array<Vec2, 2>> out;
+  for (std::size_t i = 0; i + 1 < cuts.size(); ++i)
+    if (point_in_polygon(loop, a + d * (0.5 * (cuts[i] + cuts[i + 1]))))
+      out.push_back({a + d * cuts[i], a + d * cuts[i + 1]});
+  return out;
+}
+
+/// Where a light's edge lies on a receiver (a ceiling light flush with a
+/// wall): the receiver sees the light's front on one side of the edge and
+/// its back (nothing) on the other, a jump in value (D0), which the events
+/// of occluders do not trace (the pair may have none). Each edge of a light
+/// within tol of a receiver's plane, clipped to the receiver, is a D0
+/// contact trace of that pair, with the light as its occluder: its vertices
+/// then get a copy per side, each the limit from its side, and the contact
+/// grading refines toward it.
+void add_light_edges(const Scene& scene, const PairTable& pairs, DiscontinuityBoundaries& out) {
+  const double tol = conforming_tolerance(scene);
+  for (int l : scene.lights)
+    for (int r = 0; r < int(scene.polygons.size()); ++r) {
+      if (r == l || pairs(l, r) == PairClass::culled) continue;
+      const ScenePolygon& light = scene.polygons[std::size_t(l)];
+      const ScenePolygon& rec = scene.polygons[std::size_t(r)];
+      // A receiver in the light's own plane (a ceiling around a flush light)
+      // sees none of it on either side: nothing jumps there.
+      if (std::abs(dot(light.normal, rec.normal)) > 1 - 1e-9) continue;
+      const Frame f = Frame::from_polygon(rec.vertices);
+      std::vector<Vec2> loop;
+      for (const Vec3& v : rec.vertices) loop.push_back(f.to_local(v));
+      for (std::size_t i = 0, k = light.vertices.size(); i < k; ++i) {
+        const Vec3 &a = light.vertices[i], &b = light.vertices[(i + 1) % k];
+        if (std::abs(rec.plane.signed_distance(a)) > tol || std::abs(rec.plane.signed_distance(b)) > tol) continue;
+        for (const auto& [p, q] : inside_parts(f.to_local(a), f.to_local(b), loop)) {
+          out.traces[std::size_t(r)].push_back(
+              {f.to_world(p), f.to_world(q), DiscontinuityKind::d0, EventType::contact, l, r, l});
+          ++out.stats.traced[int(DiscontinuityKind::d0)];
+        }
+      }
+    }
 }
 
 /// Arranges each receiver's traces into its constraints, in 3D, and the
@@ -147,6 +202,7 @@ DiscontinuityBoundaries trace_boundaries(const Scene& scene, const Visibility& v
   DiscontinuityBoundaries out;
   Timer t;
   trace_all(scene, vis, partial_pairs(scene, pairs), events, out);
+  add_light_edges(scene, pairs, out);
   out.stats.events_s = t.seconds();
   t.reset();
   arrange_all(scene, out);

@@ -297,6 +297,45 @@ TEST(VertexBudget, CornellBoxDirectLightWithinOnePercentL2At5000Vertices) {
             << " and " << u.penumbra.l2 << "\n";
 }
 
+TEST(Evaluate, ALightFlushWithAWallIsAJumpOnTheWall) {
+  // A 1 m ceiling light facing down with one edge on a wall: below the
+  // edge the wall sees the light's front (its irradiance rises to half the
+  // light's exitance at the edge), above it the light's back, nothing. The
+  // edge is a D0 line of the wall: a copy per side, each the limit from its
+  // side. Interpolated across it, the wall above glowed (relative L2 0.29;
+  // a uniform mesh 0.53); measured 0.024 with the line.
+  SceneBuilder b;
+  const int white = b.material("white", Rgb(0.5f));
+  const int light = b.material("light", Rgb(0.0f), Rgb(10.0f));
+  b.quad({0, 0, 0}, {0, 0, 4}, {4, 0, 4}, {4, 0, 0}, white);      // floor, facing up
+  b.quad({0, 0, 0}, {0, 3, 0}, {0, 3, 4}, {0, 0, 4}, white);      // wall at x = 0, facing +x
+  b.quad({0, 2.5, 1.5}, {1, 2.5, 1.5}, {1, 2.5, 2.5}, {0, 2.5, 2.5}, light);  // facing down
+  const Scene s = b.build();
+  ASSERT_NEAR(s.polygons[1].normal.x, 1, 1e-12);
+  ASSERT_NEAR(s.polygons[2].normal.y, -1, 1e-12);
+  TempDir dir;
+  const Mesh d = lit_mesh(s, MeshCommandOptions{}, dir);
+  const Evaluation e = evaluate_lit_mesh(s, d, "d.ply", points(20000));
+  const Evaluation u =
+      evaluate_lit_mesh(s, lit_mesh(s, budget(d.vertex_count(), MeshMethod::uniform), dir), "u.ply", points(20000));
+  EXPECT_LT(e.overall.l2, 0.05);
+  EXPECT_GT(u.overall.l2, 5 * e.overall.l2);
+  // On the wall along the light's edge: copies above take nothing, below
+  // they take most of half the light's exitance (pi L = 31.4 W/m^2, rho 0.5).
+  std::size_t above = 0, below = 0;
+  for (std::size_t v = 0; v < d.vertex_count(); ++v) {
+    const Vec3& p = d.positions[v];
+    if (std::abs(p.x) > 1e-6 || std::abs(p.y - 2.5) > 1e-6 || p.z < 1.6 || p.z > 2.4) continue;
+    const double bv = double(d.radiosity[v].r);
+    if (bv < 1e-6) ++above;
+    else if (bv > 0.5 * 0.5 * 31.4 * 0.8 && bv < 0.5 * 31.4) ++below;  // the light's own vertices give E = 31.4
+  }
+  EXPECT_GT(above, 3u);
+  EXPECT_EQ(above, below) << "one copy on each side";
+  std::cout << "[ figures  ] a light flush with a wall: relative L2 " << e.overall.l2 << " (uniform with the same "
+            << d.vertex_count() << " vertices " << u.overall.l2 << "); " << above << " vertex pairs on the edge\n";
+}
+
 TEST(Evaluate, IndirectLightIsFlaggedAndDirectOnlySkipsUnlitReceivers) {
   // A ceiling beside the light, in its plane: no direct light reaches it, the
   // floor lights it once the solver bounces.
