@@ -311,8 +311,8 @@ void refine_by_threshold(const Context& c, const DiscontinuityBoundaries& bounda
 }
 
 /// With a vertex budget and no --max-edge, the base mesh (boundaries and
-/// size-driven refinement) takes at most half the budget: the edge grows
-/// until it does, and the error spends the rest.
+/// size-driven refinement) takes at most kBaseShare of the budget: the edge
+/// grows until it does, and the error spends the rest.
 void fit_base_to_budget(const Context& c, const DiscontinuityBoundaries& boundaries, const MeshCommandOptions& options,
                         MeshingOptions& mopt, DiscontinuityMesh& dm) {
   const double base = kBaseShare * double(options.vertex_budget);
