@@ -46,6 +46,11 @@ using Vertex = CDT::Vertex_handle;
 
 constexpr std::uint8_t kBoundary = 3;
 constexpr double kHalfTurn = 3.14159265358979323846;
+/// How far beyond a half-turn a run must reach to count as a corner's fan:
+/// 10 degrees, so that a contact line bent a little (the footprint of a
+/// finely faceted cylinder turns by 360 / n degrees at each vertex) keeps
+/// one copy per side, as a straight line does.
+constexpr double kCornerMargin = kHalfTurn / 18;
 
 // ---- Delaunay refinement with a floor -------------------------------------------
 //
@@ -496,7 +501,7 @@ class Builder {
     for (const std::vector<Face>& run : runs_around(v)) {
       double span = 0;
       for (const Face f : run) span += angle_at(f, v);
-      const bool per_face = span > kHalfTurn * (1 + 1e-9);
+      const bool per_face = span > kHalfTurn + kCornerMargin;
       for (std::size_t k = 0; k < run.size(); ++k) {
         if (k == 0 || per_face) current = new_copy(v, current);
         corner[{&*run[k], run[k]->index(v)}] = current;

@@ -64,6 +64,7 @@ std::vector<std::array<Vec2, 2>> inside_parts(const Vec2& a, const Vec2& b, cons
     if (t > 0 && t < 1 && u >= 0 && u <= 1) cuts.push_back(t);
   }
   std::sort(cuts.begin(), cuts.end());
+  cuts.erase(std::unique(cuts.begin(), cuts.end()), cuts.end());  // a crossing at a corner of the loop
   std::vector<std::array<Vec2, 2>> out;
   for (std::size_t i = 0; i + 1 < cuts.size(); ++i)
     if (point_in_polygon(loop, a + d * (0.5 * (cuts[i] + cuts[i + 1]))))
@@ -96,6 +97,7 @@ void add_light_edges(const Scene& scene, const PairTable& pairs, DiscontinuityBo
         const Vec3 &a = light.vertices[i], &b = light.vertices[(i + 1) % k];
         if (std::abs(rec.plane.signed_distance(a)) > tol || std::abs(rec.plane.signed_distance(b)) > tol) continue;
         for (const auto& [p, q] : inside_parts(f.to_local(a), f.to_local(b), loop)) {
+          if (length(q - p) <= tol) continue;
           out.traces[std::size_t(r)].push_back(
               {f.to_world(p), f.to_world(q), DiscontinuityKind::d0, EventType::contact, l, r, l});
           ++out.stats.traced[int(DiscontinuityKind::d0)];

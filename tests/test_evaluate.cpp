@@ -266,7 +266,7 @@ TEST_P(BudgetScenes, FarBelowUniformConformingAndExactAtVertices) {
   // Exact at its vertices, D0 copies (one value per side) among them.
   std::size_t copies = 0, checked = 0;
   for (std::size_t v = 0; v < lit.mesh.vertex_count(); ++v)
-    if (lit.mesh.side_of(v) != Vec3{} ? copies++ < 6 : v % (lit.mesh.vertex_count() / 12) == 0) {
+    if (lit.mesh.side_of(v) != Vec3{} ? copies++ < 6 : v % std::max<std::size_t>(lit.mesh.vertex_count() / 12, 1) == 0) {
       expect_exact_at(lit, v, b.name);
       ++checked;
     }

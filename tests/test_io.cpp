@@ -423,6 +423,20 @@ TEST_F(IoTest, ImagesClaimingMoreThanTheLimitAreRefusedBeforeReading) {
   std::string preview = e.substr(0, at + 14) + std::string("preview\0\x08\0\0\0\xff\xff\0\0\xff\xff\0\0", 20) +
                         e.substr(at + 25 + 4);  // "string\0", the size and the 4-byte value "fits"
   spit(file("preview.exr"), preview);
+  // A data window one pixel wide and 2^30 tall: OpenEXR sizes its table of
+  // lines by it (8 GB) before anything else is read.
+  std::string tall = e;
+  const std::size_t window = tall.find(std::string("dataWindow\0box2i\0", 17));
+  ASSERT_NE(window, std::string::npos);
+  for (int k = 0; k < 16; ++k) tall[window + 17 + 4 + std::size_t(k)] = '\0';  // (0, 0) - (0, 0)
+  tall[window + 17 + 4 + 15] = '\x40';                                       // max y = 2^30
+  spit(file("tall.exr"), tall);
+  try {
+    read_exr(file("tall.exr"));
+    ADD_FAILURE() << "an EXR of 2^30 lines was read";
+  } catch (const InputError& ex) {
+    EXPECT_NE(std::string(ex.what()).find("unsupported image size 1x1073741825"), std::string::npos) << ex.what();
+  }
   const std::string where = " at byte " + std::to_string(at) + " claims ";
   for (const auto& [name, claim] : {std::pair{"opaque.exr", "(strinG)" + where + "1879048192 bytes"},
                                     std::pair{"preview.exr", "(preview)" + where + "17179344908 bytes"}}) {

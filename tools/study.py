@@ -159,7 +159,8 @@ class Runner:
         vals = {}
         for line in r[2].splitlines():
             k, _, v = line.partition(" ")
-            vals[k] = float(v.split()[0])  # "worst_8x8_block 0.36 at 80 64": the value first
+            if v.split():
+                vals[k] = float(v.split()[0])  # "worst_8x8_block 0.36 at 80 64": the value first
         return {"img_err": vals.get("mean_relative_error"),
                 "img_err_blocks": vals.get("mean_relative_error_8x8_blocks"),
                 "img_ratio": vals.get("mean_ratio")}
@@ -479,9 +480,9 @@ def plot_per_vertex(ax, rows, scene):
             continue
         col, mk = style(method)
         v = [r["vertices"] for r in sel]
-        k = slope(sel, "pen_l1")
+        k, k_all = slope(sel, "pen_l1"), slope(sel, "l1")
         ax.plot(v, [r["l1"] for r in sel], marker=mk, color=col, lw=1.4, ms=5,
-                label=f"{method}: all (slope {slope(sel, 'l1'):.2f})")
+                label=f"{method}: all" + (f" (slope {k_all:.2f})" if k_all is not None else ""))
         ax.plot(v, [r["pen_l1"] for r in sel], marker=mk, color=col, ls="--", lw=1.0, ms=4, mfc="none",
                 label=f"{method}: penumbra" + (f" ({k:.2f})" if k is not None else ""))
     ax.set_title(f"{scene}: direct only, error per vertex", fontsize=9)

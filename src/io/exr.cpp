@@ -129,6 +129,7 @@ class ExrHeaderWalk {
   /// Steps over one value as OpenEXR reads it, refusing a claim beyond the file.
   bool value(const std::string& attribute, const std::string& type, std::uint32_t size) {
     if (type == "chlist") return channel_list();
+    if (attribute == "dataWindow" && type == "box2i" && at_ + 16 <= head_.size()) check_window();
     if (const std::size_t fixed = fixed_size(type)) {
       at_ += fixed;
       return at_ <= head_.size();
@@ -145,6 +146,14 @@ class ExrHeaderWalk {
                                      " left: it is truncated or corrupt");
     at_ += claim;
     return at_ <= head_.size();
+  }
+  /// The data window's size, before OpenEXR sizes its tables of lines and
+  /// chunks by it (a kilobyte claiming 2^30 lines asked for 8 GB there).
+  void check_window() const {
+    const auto coord = [&](std::size_t k) { return (long long)std::int32_t(u32(at_ + 4 * k)); };
+    const long long w = coord(2) - coord(0) + 1, h = coord(3) - coord(1) + 1;
+    if (w <= 0 || h <= 0 || w > kMaxImagePixels || h > kMaxImagePixels || w * h > kMaxImagePixels)
+      throw InputError(path_, 0, "unsupported image size " + std::to_string(w) + "x" + std::to_string(h));
   }
   bool channel_list() {
     for (std::string channel;;) {

@@ -96,6 +96,7 @@ struct ErrorEstimate {
   /// points after the refinement) or the threshold rule's centroids; the
   /// triangles each sample's point would split (-1: none).
   bool edges = false;
+  std::size_t edge_samples = 0;  // the budget's: the first this many are edge midpoints
   std::vector<std::array<int, 2>> sides;
   double weighted = 0;                 // sum of weight
   double norm = 0;                     // sum of area x interpolated light, the same triangles
@@ -215,8 +216,9 @@ ErrorEstimate estimate_edge_errors(const Context& c, const Mesh& mesh, int pass)
   const double side = SceneTolerances::of(c.scene).side_offset;
   const auto at = [&](int v) { return mesh.positions[std::size_t(v)] + mesh.side_of(std::size_t(v)) * side; };
   for (const MeshEdge& m : edges)  // a D0 side's midpoint a hair inside its side, as its ends are evaluated
-    e.samples.push_back({(at(m.a) + at(m.b)) * 0.5, mesh.vertex_polygon[std::size_t(m.a)], 0});
-  for (std::size_t t : tris) e.samples.push_back({mesh.triangle_centroid(t), mesh.triangle_polygon[t], t});
+    e.samples.push_back({(at(m.a) + at(m.b)) * 0.5, mesh.vertex_polygon[std::size_t(m.a)], e.samples.size()});
+  e.edge_samples = e.samples.size();
+  for (std::size_t t : tris) e.samples.push_back({mesh.triangle_centroid(t), mesh.triangle_polygon[t], e.samples.size()});
   const std::string test = fmt::format("adaptive test (pass {})", pass);
   const auto exact = direct_at_all(c.scene, e.samples, c.vis, c.pairs, c.dopt, &c.cache, test.c_str());
   std::vector<double> quadratic(mesh.triangle_count(), 0.0);  // per triangle: the sum of its edges' d
@@ -270,14 +272,13 @@ std::vector<std::size_t> worst_first(const ErrorEstimate& e, std::size_t triangl
   std::iota(order.begin(), order.end(), std::size_t(0));
   std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return e.weight[a] > e.weight[b]; });
   std::vector<bool> split(triangles, false);
-  const double kept = e.edges ? kKeptAfterBisection : kKeptAfterSplit;
   double left = e.weighted;
   for (std::size_t k = 0; k < order.size() && chosen.size() < limit && e.weight[order[k]] > 0; ++k) {
     if (target > 0 && left <= target * e.norm) break;
     const std::size_t i = order[k];
     if (e.edges && !claim(e.sides[i], split)) continue;
     chosen.push_back(i);
-    left -= (1 - kept) * e.weight[i];
+    left -= (1 - (i < e.edge_samples ? kKeptAfterBisection : kKeptAfterSplit)) * e.weight[i];
   }
   return chosen;
 }
@@ -399,13 +400,13 @@ Mesh uniform_to_budget(const Context& c, const MeshCommandOptions& options, Mesh
   }
   mopt.max_edge = kept_edge;  // reported, and the solver's element size follows it
   for (int round = 0; options.mesh_tolerance > 0; ++round) {
-    lit.estimated_error = estimate_errors(c, mesh, round + 1).relative();
+    lit.estimated_error = estimate_edge_errors(c, mesh, round + 1).relative();
     if (lit.estimated_error <= options.mesh_tolerance || round == kBudgetPasses) break;
     mopt.max_edge /= std::clamp(std::sqrt(lit.estimated_error / options.mesh_tolerance), 1.2, 2.0);
     check_element_budget(c.scene, mopt.max_edge);
     mesh = mesh_uniform(c.scene, mopt);
   }
-  if (budget > 0 && options.mesh_tolerance <= 0) lit.estimated_error = estimate_errors(c, mesh, 1).relative();
+  if (budget > 0 && options.mesh_tolerance <= 0) lit.estimated_error = estimate_edge_errors(c, mesh, 1).relative();
   return mesh;
 }
 

@@ -95,12 +95,29 @@ bool coplanar_same_way(const ScenePolygon& a, const ScenePolygon& b, double tol)
                      [&](const Vec3& v) { return std::abs(a.plane.signed_distance(v)) <= tol; });
 }
 
-/// `under` minus `top`, in under's frame; unchanged pieces when they only touch.
+/// Whether the loops' bounding boxes are apart (touching counts as apart).
+bool apart(const Loop& a, const Loop& b) {
+  const auto box = [](const Loop& l) {
+    Vec2 lo{HUGE_VAL, HUGE_VAL}, hi{-HUGE_VAL, -HUGE_VAL};
+    for (const Vec2& q : l) lo = {std::min(lo.x, q.x), std::min(lo.y, q.y)}, hi = {std::max(hi.x, q.x), std::max(hi.y, q.y)};
+    return std::pair{lo, hi};
+  };
+  const auto [alo, ahi] = box(a);
+  const auto [blo, bhi] = box(b);
+  return ahi.x <= blo.x || bhi.x <= alo.x || ahi.y <= blo.y || bhi.y <= alo.y;
+}
+
+/// `under` minus `top`, in under's frame; a piece the cut's box misses stays
+/// whole (cut along the cut's edge lines it would only split).
 std::vector<Loop> uncovered(const std::vector<Loop>& under, const std::vector<Loop>& top, double sliver) {
   std::vector<Loop> left = under, next;
   for (const Loop& cut : top) {
     next.clear();
-    for (const Loop& piece : left) subtract(piece, cut, sliver, next);
+    for (const Loop& piece : left)
+      if (apart(piece, cut))
+        next.push_back(piece);
+      else
+        subtract(piece, cut, sliver, next);
     left.swap(next);
   }
   return left;

@@ -212,17 +212,29 @@ bool contact_corner(const MeshView& mv, const Vec3& x) {
 }
 
 /// 4. Edges of polygon p used by one triangle only, off its outline and the
-/// contact lines, but those from a contact corner's copies (counted apart).
+/// contact lines, but those from a contact corner's copies (counted apart):
+/// an edge of a corner's fan, whose neighbour across it uses another copy
+/// of the corner and so an edge of its own at the same two positions.
 void count_cracks(const MeshView& mv, std::size_t p, const EdgeUse& edge_use, Shading& f, std::ostringstream& where) {
   const auto ring = outline(mv.scene.polygons[p]);
+  std::vector<Segment> open;
   for (const auto& [e, n] : edge_use) {
     if (n != 1) continue;
     const Segment s{mv.m.positions[std::size_t(e.first)], mv.m.positions[std::size_t(e.second)]};
     bool along = false;
     for (const Segment& r : ring) along |= on_segment(r, s[0]) && on_segment(r, s[1]);
     for (const Segment& r : mv.contacts) along |= on_segment(r, s[0]) && on_segment(r, s[1]);
-    if (along) continue;
-    if (contact_corner(mv, s[0]) || contact_corner(mv, s[1]))
+    if (!along) open.push_back(s);
+  }
+  const auto same = [](const Segment& a, const Segment& b) {
+    return (distance(a[0], b[0]) <= kTol && distance(a[1], b[1]) <= kTol) ||
+           (distance(a[0], b[1]) <= kTol && distance(a[1], b[0]) <= kTol);
+  };
+  for (std::size_t i = 0; i < open.size(); ++i) {
+    const Segment& s = open[i];
+    bool twin = false;
+    for (std::size_t j = 0; j < open.size() && !twin; ++j) twin = j != i && same(s, open[j]);
+    if (twin && (contact_corner(mv, s[0]) || contact_corner(mv, s[1])))
       ++f.corner_fan_edges;
     else if (++f.cracks <= 3)
       where << " crack " << s[0] << " - " << s[1] << " in polygon " << p << ";";
