@@ -225,6 +225,18 @@ void expect_read_error(const std::string& path, const std::string& text, const s
   }
 }
 
+/// `read(path)` throws an InputError that names the file and holds `needle`.
+template <class Read>
+void expect_refused(Read&& read, const std::string& path, const std::string& needle) {
+  try {
+    read(path);
+    ADD_FAILURE() << path << " was read; wanted: " << needle;
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), path);
+    EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+  }
+}
+
 const std::string kAsciiHead =
     "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
     "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n";
@@ -366,35 +378,18 @@ TEST_F(IoTest, ImagesClaimingMoreThanTheLimitAreRefusedBeforeReading) {
   put_big_endian_u32(b, 20, 1000000);
   put_big_endian_u32(b, 29, std::uint32_t(crc32(0, reinterpret_cast<const Bytef*>(b.data() + 12), 17)));
   spit(file("huge.png"), b);
-  try {
-    read_png(file("huge.png"));
-    ADD_FAILURE() << "a PNG of 10^12 pixels was read";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("huge.png"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("unsupported image size 1000000x1000000"), std::string::npos) << e.what();
-  }
+  expect_refused(read_png, file("huge.png"), "unsupported image size 1000000x1000000");
   // A chunk claiming more bytes than the file has (libpng would allocate
   // them first: found by fuzz_image, 1.9 GB for a 725-byte file).
   const std::string valid = slurp(file("img.png"));
   spit(file("long_chunk.png"), valid.substr(0, 33) + std::string("\x70\0\0\0tEXtkey", 11));
-  try {
-    read_png(file("long_chunk.png"));
-    ADD_FAILURE() << "a PNG with a 1.9 GB chunk in 44 bytes was read";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("PNG chunk 'tEXt' at byte 33 claims 1879048192 bytes; the file has 3 left"),
-              std::string::npos)
-        << e.what();
-  }
+  expect_refused(read_png, file("long_chunk.png"),
+                 "PNG chunk 'tEXt' at byte 33 claims 1879048192 bytes; the file has 3 left");
   {
     Imf::RgbaOutputFile out(file("huge.exr").c_str(), Imf::Header(Imath::Box2i({0, 0}, {0, 0}),
                                                                    Imath::Box2i({0, 0}, {32767, 32767})));
   }  // the header only: writing no pixels
-  try {
-    read_exr(file("huge.exr"));
-    ADD_FAILURE() << "an EXR of 2^30 pixels was read";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("unsupported image size 32768x32768"), std::string::npos) << e.what();
-  }
+  expect_refused(read_exr, file("huge.exr"), "unsupported image size 32768x32768");
   // A string attribute claiming more bytes than the file has (OpenEXR
   // resizes the string first: found by fuzz_image, 1.9 GB for 947 bytes);
   // the same file with its true size reads.
@@ -407,13 +402,7 @@ TEST_F(IoTest, ImagesClaimingMoreThanTheLimitAreRefusedBeforeReading) {
   ASSERT_NE(at, std::string::npos);
   for (int k = 0; k < 4; ++k) e[at + 21 + std::size_t(k)] = k == 3 ? '\x70' : '\0';  // 0x70000000
   spit(file("long_string.exr"), e);
-  try {
-    read_exr(file("long_string.exr"));
-    ADD_FAILURE() << "an EXR with a 1.9 GB string attribute was read";
-  } catch (const InputError& ex) {
-    EXPECT_NE(std::string(ex.what()).find("long_string.exr"), std::string::npos) << ex.what();
-    EXPECT_NE(std::string(ex.what()).find("claims 1879048192 bytes; the file has"), std::string::npos) << ex.what();
-  }
+  expect_refused(read_exr, file("long_string.exr"), "claims 1879048192 bytes; the file has");
   // The same claim under a type OpenEXR does not know (read as opaque bytes,
   // allocated first), and a preview image claiming 65535 x 65535 pixels in
   // place of the string (4 bytes each, allocated and filled first).
@@ -431,23 +420,10 @@ TEST_F(IoTest, ImagesClaimingMoreThanTheLimitAreRefusedBeforeReading) {
   for (int k = 0; k < 16; ++k) tall[window + 17 + 4 + std::size_t(k)] = '\0';  // (0, 0) - (0, 0)
   tall[window + 17 + 4 + 15] = '\x40';                                       // max y = 2^30
   spit(file("tall.exr"), tall);
-  try {
-    read_exr(file("tall.exr"));
-    ADD_FAILURE() << "an EXR of 2^30 lines was read";
-  } catch (const InputError& ex) {
-    EXPECT_NE(std::string(ex.what()).find("unsupported image size 1x1073741825"), std::string::npos) << ex.what();
-  }
+  expect_refused(read_exr, file("tall.exr"), "unsupported image size 1x1073741825");
   const std::string where = " at byte " + std::to_string(at) + " claims ";
-  for (const auto& [name, claim] : {std::pair{"opaque.exr", "(strinG)" + where + "1879048192 bytes"},
-                                    std::pair{"preview.exr", "(preview)" + where + "17179344908 bytes"}}) {
-    try {
-      read_exr(file(name));
-      ADD_FAILURE() << name << " was read";
-    } catch (const InputError& ex) {
-      EXPECT_NE(std::string(ex.what()).find(std::string("EXR attribute 'penumbra:note' ") + claim), std::string::npos)
-          << ex.what();
-    }
-  }
+  expect_refused(read_exr, file("opaque.exr"), "EXR attribute 'penumbra:note' (strinG)" + where + "1879048192 bytes");
+  expect_refused(read_exr, file("preview.exr"), "EXR attribute 'penumbra:note' (preview)" + where + "17179344908 bytes");
 }
 
 TEST(ToneMap, SrgbValues) {
