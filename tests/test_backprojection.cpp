@@ -57,11 +57,12 @@ LitScene make_setup(const Loop& light, const std::vector<Loop>& occluders, doubl
   };
   b.polygon(mapped(rect(-2, 2, -2, 2, 0)), white);
   b.polygon(mapped(light), lamp);
-  for (std::size_t i = 0; i < occluders.size(); ++i) {
-    b.polygon(mapped(occluders[i]), white);
-    s.occluders.push_back(int(i) + 2);
-  }
+  for (const Loop& o : occluders) b.polygon(mapped(o), white);
   s.scene = b.build();
+  // Every polygon after the floor and the light: occluders in one plane that
+  // overlap come out of the build as the smaller and the rest of the larger
+  // (remove_covered_parts), which hide what the two did.
+  for (int p = 2; p < int(s.scene.polygons.size()); ++p) s.occluders.push_back(p);
   return s;
 }
 

@@ -15,12 +15,14 @@ void ScenePolygon::update_geometry() {
 }
 
 void Scene::finalize() {
-  lights.clear();
   bounds = {};
-  for (std::size_t i = 0; i < polygons.size(); ++i) {
-    bounds.extend(polygons[i].bounds);
+  for (const ScenePolygon& p : polygons) bounds.extend(p.bounds);
+  // For every scene, however built (load_obj has done it, with its
+  // warnings): the tolerances it uses come from the bounds.
+  remove_covered_parts(*this);
+  lights.clear();
+  for (std::size_t i = 0; i < polygons.size(); ++i)
     if (material_of(int(i)).emissive()) lights.push_back(int(i));
-  }
 }
 
 SceneTolerances SceneTolerances::of(const Scene& scene) {

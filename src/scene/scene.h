@@ -51,7 +51,8 @@ struct Scene {
   /// Length of the bounding box diagonal: the scene's size, which every
   /// geometric tolerance is scaled by.
   double size() const { return length(bounds.diagonal()); }
-  /// Recomputes lights and bounds after polygons were added or changed.
+  /// Recomputes bounds and lights after polygons were added or changed,
+  /// resolving coplanar overlaps first (remove_covered_parts).
   void finalize();
 };
 

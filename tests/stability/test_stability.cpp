@@ -281,19 +281,12 @@ TEST(StabilityContact, OccluderCoplanarWithTheReceiver) {
   s.b.polygon(horizontal(1.0, 2.5, 1.0, 1.5, 0, true), s.white);      // overlapping the floor's edge
   s.b.polygon(horizontal(-0.4, 0.4, -0.4, 0.4, 1.5, true), s.white);  // a real occluder
   s.b.polygon(horizontal(-0.4, 0.4, -0.4, 0.4, 1.5, true), s.white);  // and an exact duplicate of it
-  CaseOptions o;
-  o.known_energy_gain =
-      "coplanar overlapping polygons do not hide each other: the floor under the rug and both copies of the "
-      "duplicate occluder get the full direct light (pair classification and direct light, src/radiosity/; "
-      "see the report)";
-  const Outcome r = check_case("occluder coplanar with the receiver", s.b.build(), o);
-  // A ratchet until they do: the excess of the direct light landing on the
-  // receivers over what the emitted photons deliver, today 0.277 (0.4537
-  // against 0.3553 +- 0.0015 of the emitted power); the target is 0 within
-  // the Monte Carlo tolerance.
-  if (r.ran)
-    test::ratchet_at_most("coplanar overlap: direct light landing / photons - 1 (" + o.known_energy_gain + ")",
-                          r.landing / r.photons - 1, 0.277, 1.1, 0.0);
+  // The scene resolves them (remove_covered_parts): the floor keeps what the
+  // rugs do not cover, one copy of the duplicate stays, and the light landing
+  // on the receivers is what the photons deliver (it was 0.4537 against
+  // 0.3553 +- 0.0015 of the emitted power while both were lit).
+  const Outcome r = check_case("occluder coplanar with the receiver", s.b.build());
+  EXPECT_TRUE(r.ran);
 }
 
 TEST(StabilityContact, LightTouchingAWall) {
