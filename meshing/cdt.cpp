@@ -185,10 +185,7 @@ class Builder {
     insert_input();
     if (in_.max_edge > 0) refine();
     mark_domain(cdt_);
-    if (!in_.late_points.empty()) {
-      insert_late();
-      mark_domain(cdt_);
-    }
+    if (!in_.late_points.empty()) insert_late();  // keeps the domain marked as it inserts
     mark_constrained_vertices();
     emit_vertices();
     emit_triangles();

@@ -82,20 +82,23 @@ std::vector<std::array<Vec2, 2>> inside_parts(const Vec2& a, const Vec2& b, cons
 /// grading refines toward it.
 void add_light_edges(const Scene& scene, const PairTable& pairs, DiscontinuityBoundaries& out) {
   const double tol = conforming_tolerance(scene);
-  for (int l : scene.lights)
+  for (int l : scene.lights) {
+    const ScenePolygon& light = scene.polygons[std::size_t(l)];
     for (int r = 0; r < int(scene.polygons.size()); ++r) {
-      if (r == l || pairs(l, r) == PairClass::culled) continue;
-      const ScenePolygon& light = scene.polygons[std::size_t(l)];
       const ScenePolygon& rec = scene.polygons[std::size_t(r)];
       // A receiver in the light's own plane (a ceiling around a flush light)
       // sees none of it on either side: nothing jumps there.
-      if (std::abs(dot(light.normal, rec.normal)) > 1 - 1e-9) continue;
-      const Frame f = Frame::from_polygon(rec.vertices);
-      std::vector<Vec2> loop;
-      for (const Vec3& v : rec.vertices) loop.push_back(f.to_local(v));
+      if (r == l || std::abs(dot(light.normal, rec.normal)) > 1 - 1e-9 || pairs(l, r) == PairClass::culled) continue;
+      const auto on = [&](const Vec3& x) { return std::abs(rec.plane.signed_distance(x)) <= tol; };
+      std::vector<Vec2> loop;  // made only for a receiver some light edge lies on
+      Frame f;
       for (std::size_t i = 0, k = light.vertices.size(); i < k; ++i) {
         const Vec3 &a = light.vertices[i], &b = light.vertices[(i + 1) % k];
-        if (std::abs(rec.plane.signed_distance(a)) > tol || std::abs(rec.plane.signed_distance(b)) > tol) continue;
+        if (!on(a) || !on(b)) continue;
+        if (loop.empty()) {
+          f = Frame::from_polygon(rec.vertices);
+          for (const Vec3& v : rec.vertices) loop.push_back(f.to_local(v));
+        }
         for (const auto& [p, q] : inside_parts(f.to_local(a), f.to_local(b), loop)) {
           if (length(q - p) <= tol) continue;
           out.traces[std::size_t(r)].push_back(
@@ -104,6 +107,7 @@ void add_light_edges(const Scene& scene, const PairTable& pairs, DiscontinuityBo
         }
       }
     }
+  }
 }
 
 /// Arranges each receiver's traces into its constraints, in 3D, and the

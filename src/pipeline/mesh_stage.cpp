@@ -92,12 +92,12 @@ struct ErrorEstimate {
   std::vector<double> error;         // |exact - interpolated| there, mean of the channels
   std::vector<double> peak;          // per polygon: its brightest vertex
   std::vector<double> weight;        // the sample's share of the L1 error (area x error x a rule's factor)
-  /// Whether the samples are the budget's (edge midpoints, then centroids:
-  /// points after the refinement) or the threshold rule's centroids; the
-  /// triangles each sample's point would split (-1: none).
-  bool edges = false;
-  std::size_t edge_samples = 0;  // the budget's: the first this many are edge midpoints
-  std::vector<std::array<int, 2>> sides;
+  /// Whether the points go in after the size and angle refinement (the
+  /// budget's edge midpoints and centroids) or before it (the threshold
+  /// rule's centroids).
+  bool late = false;
+  std::size_t edge_samples = 0;           // the first this many samples are edge midpoints
+  std::vector<std::array<int, 2>> sides;  // the triangles a sample's point splits (-1: none)
   double weighted = 0;                 // sum of weight
   double norm = 0;                     // sum of area x interpolated light, the same triangles
   /// The estimated L1 error relative to the mean direct light where it falls.
@@ -209,7 +209,7 @@ ErrorEstimate estimate_errors(const Context& c, const Mesh& mesh, int pass) {
 /// a feature inside a triangle that no edge's middle sees.
 ErrorEstimate estimate_edge_errors(const Context& c, const Mesh& mesh, int pass) {
   ErrorEstimate e;
-  e.edges = true;
+  e.late = true;
   const std::vector<RgbD> hv = vertex_light(c, mesh, pass, e);
   const std::vector<std::size_t> tris = lit_triangles(c, mesh, e);
   const std::vector<MeshEdge> edges = edges_of(mesh, tris);
@@ -276,7 +276,7 @@ std::vector<std::size_t> worst_first(const ErrorEstimate& e, std::size_t triangl
   for (std::size_t k = 0; k < order.size() && chosen.size() < limit && e.weight[order[k]] > 0; ++k) {
     if (target > 0 && left <= target * e.norm) break;
     const std::size_t i = order[k];
-    if (e.edges && !claim(e.sides[i], split)) continue;
+    if (!claim(e.sides[i], split)) continue;
     chosen.push_back(i);
     left -= (1 - (i < e.edge_samples ? kKeptAfterBisection : kKeptAfterSplit)) * e.weight[i];
   }
@@ -288,7 +288,7 @@ std::vector<std::size_t> worst_first(const ErrorEstimate& e, std::size_t triangl
 /// (MeshingOptions::late_points), so that nothing rounds out the thin
 /// elements they make.
 void add_points(const ErrorEstimate& e, const std::vector<std::size_t>& chosen, MeshingOptions& mopt) {
-  auto& points = e.edges ? mopt.late_points : mopt.extra_points;
+  auto& points = e.late ? mopt.late_points : mopt.extra_points;
   points.resize(mopt.extra_points.size());
   for (std::size_t i : chosen) points[std::size_t(e.samples[i].receiver)].push_back(e.samples[i].p);
 }

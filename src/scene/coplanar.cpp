@@ -149,18 +149,26 @@ std::size_t remove_covered_parts(Scene& scene, std::vector<std::string>* warning
   std::string first;
   for (int u = 0; u < int(scene.polygons.size()); ++u) {
     const ScenePolygon& under = scene.polygons[std::size_t(u)];
+    std::vector<int> tops;
+    tree.query([&](const Bounds3& b) { return b.overlaps(under.bounds, tol.coincident); }, [&](int t) {
+      if (t != u && on_top(scene, t, u) && coplanar_same_way(under, scene.polygons[std::size_t(t)], tol.coincident))
+        tops.push_back(t);
+      return true;
+    });
+    if (tops.empty()) {  // nearly every polygon: no frame, no pieces
+      out.push_back(under);
+      continue;
+    }
     const Frame f = Frame::from_polygon(under.vertices);
     const double sliver = tol.coincident * std::sqrt(under.area);
     std::vector<Loop> left = convex_pieces(under, f);
-    tree.query([&](const Bounds3& b) { return b.overlaps(under.bounds, tol.coincident); }, [&](int t) {
+    for (int t : tops) {
       const ScenePolygon& top = scene.polygons[std::size_t(t)];
-      if (t == u || !on_top(scene, t, u) || !coplanar_same_way(under, top, tol.coincident)) return true;
       std::vector<Loop> next = uncovered(left, convex_pieces(top, f), sliver);
-      if (area_of(left) - area_of(next) <= sliver) return true;  // touching along an edge only
+      if (area_of(left) - area_of(next) <= sliver) continue;  // touching along an edge only
       if (covered++ == 0) first = fmt::format("{}:{}: face covers part of the face at line {}", scene.path, top.line, under.line);
       left.swap(next);
-      return true;
-    });
+    }
     if (area_of(left) >= under.area - sliver) {
       out.push_back(under);
       continue;

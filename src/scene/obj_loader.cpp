@@ -856,8 +856,7 @@ Scene load_obj(const std::string& path, const LoadOptions& options, std::vector<
   add_faces(obj, scan, sink);
   if (scene.polygons.empty())
     throw InputError(path, 0, fmt::format("all {} faces have zero area: nothing to light", faces));
-  remove_covered_parts(scene, warnings);
-  scene.finalize();
+  scene.finalize(warnings);
   return scene;
 }
 

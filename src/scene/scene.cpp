@@ -14,12 +14,12 @@ void ScenePolygon::update_geometry() {
   for (const Vec3& p : vertices) bounds.extend(p);
 }
 
-void Scene::finalize() {
+void Scene::finalize(std::vector<std::string>* warnings) {
   bounds = {};
   for (const ScenePolygon& p : polygons) bounds.extend(p.bounds);
-  // For every scene, however built (load_obj has done it, with its
-  // warnings): the tolerances it uses come from the bounds.
-  remove_covered_parts(*this);
+  // For every scene, however built; the tolerances it uses come from the
+  // bounds.
+  remove_covered_parts(*this, warnings);
   lights.clear();
   for (std::size_t i = 0; i < polygons.size(); ++i)
     if (material_of(int(i)).emissive()) lights.push_back(int(i));

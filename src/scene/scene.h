@@ -52,8 +52,9 @@ struct Scene {
   /// geometric tolerance is scaled by.
   double size() const { return length(bounds.diagonal()); }
   /// Recomputes bounds and lights after polygons were added or changed,
-  /// resolving coplanar overlaps first (remove_covered_parts).
-  void finalize();
+  /// resolving coplanar overlaps first (remove_covered_parts, which warns
+  /// into `warnings` too when given).
+  void finalize(std::vector<std::string>* warnings = nullptr);
 };
 
 /// Tolerances derived from the scene's size and coordinate magnitude.
