@@ -174,21 +174,25 @@ TEST(VertexBudget, ToleranceIsMetAsMeasured) {
   TempDir dir;
   std::vector<std::string> warnings;
   const Scene bof = load_obj(test::source_path("scenes/box_on_floor.obj"), {}, &warnings);
-  for (double tol : {0.004, 0.0015}) {
-    MeshCommandOptions o;
-    o.mesh_tolerance = tol;
-    o.solver.bounces = 0;
-    const LitScene lit = run_mesh_stage(bof, o);
-    EXPECT_GE(lit.estimated_error, 0);
-    EXPECT_LE(lit.estimated_error, tol);
-    write_ply(dir.file("t.ply"), lit.mesh, polygon_obj_faces(lit.scene));
-    const Evaluation e = evaluate_lit_mesh(bof, read_ply(dir.file("t.ply")), "t.ply", points(20000));
-    // The estimate is taken at centroids; the truth at random points.
-    EXPECT_LE(e.overall.l1, 2 * tol) << "estimate " << lit.estimated_error << ", " << lit.mesh.vertex_count()
-                                     << " vertices";
-    std::cout << "[ figures  ] --mesh-tolerance " << tol << ": estimated " << lit.estimated_error << ", measured L1 "
-              << e.overall.l1 << ", " << lit.mesh.vertex_count() << " vertices\n";
-  }
+  // Both meshes, with the one estimator (edge midpoints and centroids).
+  for (MeshMethod m : {MeshMethod::discontinuity, MeshMethod::uniform})
+    for (double tol : {0.004, 0.0015}) {
+      MeshCommandOptions o;
+      o.mesh = m;
+      o.mesh_tolerance = tol;
+      o.solver.bounces = 0;
+      const LitScene lit = run_mesh_stage(bof, o);
+      EXPECT_GE(lit.estimated_error, 0);
+      EXPECT_LE(lit.estimated_error, tol);
+      write_ply(dir.file("t.ply"), lit.mesh, polygon_obj_faces(lit.scene));
+      const Evaluation e = evaluate_lit_mesh(bof, read_ply(dir.file("t.ply")), "t.ply", points(20000));
+      // The estimate is taken at edge midpoints and centroids; the truth at random points.
+      EXPECT_LE(e.overall.l1, 2 * tol) << lit.mesh_method << ": estimate " << lit.estimated_error << ", "
+                                       << lit.mesh.vertex_count() << " vertices";
+      std::cout << "[ figures  ] " << lit.mesh_method << " --mesh-tolerance " << tol << ": estimated "
+                << lit.estimated_error << ", measured L1 " << e.overall.l1 << ", " << lit.mesh.vertex_count()
+                << " vertices\n";
+    }
 }
 
 /// The shadow scenes of scenes/ at their default meshes' vertex counts (the
