@@ -117,10 +117,13 @@ double absorbed_ratio(const std::string& scene, double edge_fraction) {
 TEST(HierarchicalEnergy, AbsorbedMatchesTheDenseGathering) {
   const double cornell = absorbed_ratio("scenes/cornell_box.obj", 1.0 / 12);
   const double table = absorbed_ratio("scenes/table_room.obj", 1.0 / 12);
-  test::ratchet_at_most("Cornell box, |hierarchical / gathering - 1| of the absorbed power", std::abs(cornell - 1),
-                        0.0028, 1.25, 0.001);
-  test::ratchet_at_most("table room, |hierarchical / gathering - 1| of the absorbed power", std::abs(table - 1),
-                        0.0013, 1.25, 0.001);
+  // 0.28 % and 0.13 % while elements straddling a box's footprint, a leg's
+  // or a lamp's outline lost the light of their lit part (Node::open); 0.08 %
+  // and 0.03 % since.
+  std::printf("[ figures  ] |hierarchical / gathering - 1|: Cornell box %.5f, table room %.5f\n", std::abs(cornell - 1),
+              std::abs(table - 1));
+  EXPECT_LT(std::abs(cornell - 1), 0.001);
+  EXPECT_LT(std::abs(table - 1), 0.001);
 }
 
 TEST(Render, SamplesPerPixelAreHonouredExactly) {

@@ -419,6 +419,35 @@ TEST(Solver, ClosedUnoccludedRoomLetsNothingEscape) {
   EXPECT_EQ(lit.pairs.partial, 0u);
 }
 
+/// A closed 10 x 4 x 10 room (inward walls), a 2 x 2 lamp hung 4 mm under
+/// its ceiling and nine 0.6 x 0.8 x 0.6 boxes without bottoms standing on
+/// its floor: the ceiling above the lamp and the floor under each box are
+/// enclosed (every ray from them meets the back of a polygon).
+Scene room_with_enclosures() {
+  SceneBuilder sb;
+  const int white = sb.material("white", {0.7f, 0.7f, 0.7f});
+  const int lamp = sb.material("lamp", {0, 0, 0}, {20, 20, 20});
+  sb.box({-5, 0, -5}, {5, 4, 5}, white, /*inward=*/true);
+  sb.polygon(test::horizontal(-1, 1, -1, 1, 3.996, false), lamp);
+  for (const double x : {-3.0, 0.0, 3.0})
+    for (const double z : {-3.0, 0.0, 3.0})
+      sb.box({x - 0.3, 0, z - 0.3}, {x + 0.3, 0.8, z + 0.3}, white, false, /*bottom=*/false);
+  return sb.build();
+}
+
+TEST(Solver, EnclosedPartsOfElementsLoseNoLight) {
+  // Nothing escapes a closed room. Elements straddling the lamp's outline or
+  // a box's footprint hold dark, enclosed area beside lit area: spreading
+  // their radiosity over both while drawing their shadow rays from both
+  // lost 1.77 % of the emitted power here; with the exchanges taken between
+  // the elements' open parts, 0.50 %.
+  const LitScene lit = run_mesh_stage(room_with_enclosures(), MeshCommandOptions{});
+  const double escaped = lit.solve.escaped.mean() / lit.solve.emitted.mean();
+  test::ratchet_at_most("closed room with a hung lamp and boxes on the floor, escaped / emitted power", escaped,
+                        0.0050, 1.25, 0.001);
+  EXPECT_GT(lit.pairs.partial, 0u);
+}
+
 TEST(Clusters, LinksGrowWithTheSceneNotItsPairsAndTheClosedRoomAbsorbsItsLight) {
   // Hierarchical radiosity with clusters as sources: a receiver takes a far
   // cluster of boxes as one source when the power it could carry is small.
@@ -450,7 +479,7 @@ TEST(Clusters, LinksGrowWithTheSceneNotItsPairsAndTheClosedRoomAbsorbsItsLight) 
   EXPECT_GT(sizes[1].cluster_links, sizes[1].links / 20) << "clusters carry a real share of the links";
   EXPECT_LE(growth, 1.2) << "links grow faster than the scene";
   test::ratchet_at_most("closed room of 64 boxes, 1 - absorbed / emitted power",
-                        1 - sizes[1].absorbed / sizes[1].emitted, 0.0146, 1.25, 0.001);
+                        1 - sizes[1].absorbed / sizes[1].emitted, 0.0091, 1.25, 0.001);
 }
 
 }  // namespace

@@ -34,6 +34,15 @@
 // small is one source, and no pair of roots is visited unless the light
 // between them needs it.
 //
+// Enclosed area (the floor under a box standing on it, the ceiling over a
+// lamp hung just under it) receives and sends nothing. An element that
+// straddles it spreads its lit part's light over it, and shadow rays drawn
+// from random points of the whole element find it hidden once more, so
+// every exchange lost the lit part's light in proportion to the enclosed
+// area. Each element marks the enclosed cells of a 4 x 4 subdivision, draws
+// its shadow rays from the open ones and gathers in proportion to its open
+// area (Node::open_cells).
+//
 // Sources send a linear radiosity, not their mean: after every sweep each
 // element fits a slope to its leaves' R (least squares, limited so that it
 // stays non-negative), and a link from a source with children carries the
@@ -52,6 +61,7 @@
 #include <algorithm>
 #include <array>
 #include <atomic>
+#include <bit>
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -142,8 +152,14 @@ struct Node {
   bool splittable = false;      // above the size floor of the BF oracle
   bool on_contact = false;      // a corner on the plane of a polygon in contact with its own
   bool straddle_splittable = false;  // may split for plane crossings (the same floor for now)
+  /// Of the 16 triangles of its 4 x 4 subdivision (subcell), those whose
+  /// centroid is not enclosed (enclosed_point): light reaches the element
+  /// there only and leaves it from there only.
+  std::uint16_t open_cells = 0xffff;
 
   bool leaf() const { return !split_done.load(std::memory_order_acquire); }
+  /// The fraction of its area that is open.
+  double open() const { return std::popcount(open_cells) / 16.0; }
   std::span<const std::unique_ptr<Node>> children() const { return {kid.data(), std::size_t(kids)}; }
 };
 
@@ -247,6 +263,11 @@ struct Context {
   // tolerances, and the edge below which it stops bisecting.
   double quadrature_relative = 2e-3, quadrature_floor = 0, quadrature_edge = 0;
   double plane_tolerance = 0;
+  double side_offset = 0;  // enclosure rays start this far in front of their surface
+  /// Per polygon, whether it takes part in a pair that may be occluded: a
+  /// point of one that does not is never enclosed where that would matter
+  /// (each exchange it has is unoccluded, or nothing), and casts no ray.
+  std::vector<bool> occludable{};
   std::vector<Frame> frames{};  // per polygon: the axes of radiosity slopes
   std::atomic<std::size_t> nodes{0};
   int round = 0;  // of refinement
@@ -341,6 +362,66 @@ bool on_contact_plane(const Context& c, const Node& n) {
   return false;
 }
 
+/// Rays per test point of enclosed_point: a point is open when one of them
+/// gets out, so an open point costs one ray, most often.
+constexpr int kEnclosureRays = 4;
+
+/// Whether the point x of n is enclosed: each of a few cosine-distributed
+/// rays from it meets the back of a polygon (the floor under a box standing
+/// on it, the ceiling above a lamp hung just under it). No light reaches such
+/// a point and none leaves it; a ray that escapes or meets a front face
+/// proves it open.
+bool enclosed_point(const Context& c, const Node& n, const Vec3& x, Rng& rng) {
+  const Vec3& nrm = c.normal(n);
+  const Frame& f = c.frames[std::size_t(n.polygon)];
+  const Vec3 from = x + nrm * c.side_offset;
+  for (int k = 0; k < kEnclosureRays; ++k) {
+    const double u = rng.uniform(), phi = 2 * kPi * rng.uniform(), r = std::sqrt(u);
+    const Vec3 d = f.u * (r * std::cos(phi)) + f.v * (r * std::sin(phi)) + nrm * std::sqrt(std::max(0.0, 1 - u));
+    const Hit hit = c.vis.intersect({from, d, 0, HUGE_VAL});
+    if (!hit.hit || dot(hit.geometric_normal, d) < 0) return false;
+  }
+  return true;
+}
+
+/// The subdivision that tests for enclosure: 4 x 4, 16 cells (Node::open_cells).
+constexpr int kCellSide = 4;
+constexpr int kCells = kCellSide * kCellSide;
+
+/// The k-th triangle of n's 4 x 4 subdivision: over the barycentric grid
+/// points (i, j) / 4, for each i, j the upward triangle, then the downward
+/// one where there is room.
+std::array<Vec3, 3> subcell(const Node& n, int k) {
+  auto at = [&](int i, int j) {
+    const double a = double(i) / kCellSide, b = double(j) / kCellSide;
+    return n.corner[0] * (1 - a - b) + n.corner[1] * a + n.corner[2] * b;
+  };
+  int index = 0;
+  for (int i = 0; i < kCellSide; ++i)
+    for (int j = 0; i + j < kCellSide; ++j) {
+      if (index++ == k) return {at(i, j), at(i + 1, j), at(i, j + 1)};
+      if (i + j < kCellSide - 1 && index++ == k) return {at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)};
+    }
+  return n.corner;
+}
+
+/// The cells of n whose centroid is not enclosed. An element that straddles
+/// a box's footprint or a lamp's outline holds dark, enclosed area beside
+/// lit area; with its radiosity spread over both and its shadow rays drawn
+/// from both, each exchange counted the enclosed part once as hidden and
+/// once in the mean, and the lit part's light was lost: rooms of 300 and
+/// 1,000 box polygons let 4.3 and 4.4 % of the emitted power escape.
+std::uint16_t open_cells(const Context& c, const Node& n) {
+  if (!c.occludable[std::size_t(n.polygon)]) return 0xffff;
+  Rng rng(hash_ids(n.key, 0x0be9));
+  std::uint16_t mask = 0;
+  for (int k = 0; k < kCells; ++k) {
+    const auto t = subcell(n, k);
+    if (!enclosed_point(c, n, (t[0] + t[1] + t[2]) / 3.0, rng)) mask = std::uint16_t(mask | (1u << k));
+  }
+  return mask;
+}
+
 void init_node(Context& c, Node& n) {
   n.centroid = (n.corner[0] + n.corner[1] + n.corner[2]) / 3.0;
   n.area = 0.5 * length(cross(n.corner[1] - n.corner[0], n.corner[2] - n.corner[0]));
@@ -349,6 +430,7 @@ void init_node(Context& c, Node& n) {
     n.longest = std::max(n.longest, distance(n.corner[std::size_t(k)], n.corner[std::size_t((k + 1) % 3)]));
   }
   n.on_contact = on_contact_plane(c, n);
+  n.open_cells = open_cells(c, n);
   n.splittable = n.longest > 2 * (n.on_contact ? c.contact_edge : c.min_edge);
   n.straddle_splittable = n.splittable;
   n.rho = to_double(c.scene.material_of(n.polygon).reflectance);
@@ -430,9 +512,24 @@ void split(Context& c, Node& n) {
   });
 }
 
-Vec3 random_point(const Node& n, Rng& rng) {
+Vec3 random_point(const std::array<Vec3, 3>& t, Rng& rng) {
   const double su = std::sqrt(rng.uniform()), v = rng.uniform();
-  return n.corner[0] * (1 - su) + n.corner[1] * (su * (1 - v)) + n.corner[2] * (su * v);
+  return t[0] * (1 - su) + t[1] * (su * (1 - v)) + t[2] * (su * v);
+}
+
+/// A random point of n's open part (its open cells, each as likely: they
+/// have the same area), for shadow rays: so the visibility between two
+/// elements is that between their open parts, which the transport
+/// F V R needs when R, the mean, stands for the open part's R times open.
+/// An element with no open cell gives its centroid (its light is zero).
+Vec3 random_point(const Node& n, Rng& rng) {
+  if (n.open_cells == 0xffff) return random_point(n.corner, rng);
+  const int count = std::popcount(n.open_cells);
+  if (count == 0) return n.centroid;
+  int pick = std::min(count - 1, int(rng.uniform() * count));
+  for (int k = 0; k < kCells; ++k)
+    if ((n.open_cells >> k & 1u) && pick-- == 0) return random_point(subcell(n, k), rng);
+  return n.centroid;
 }
 
 /// Beyond this many of a source's radii its factor is Radon's degree-5 rule
@@ -708,7 +805,7 @@ void describe_cluster(const Context& c, Cluster& q) {
   std::vector<std::pair<int, const Node*>> cells;
   for (const Node* m : q.members) {
     for (const Vec3& x : m->corner) q.radius = std::max(q.radius, distance(x, q.centre));
-    q.cdf.push_back(area += m->area);
+    q.cdf.push_back(area += m->area * m->open());
     cells.push_back({orientation_cell(c.normal(*m)), m});
   }
   std::stable_sort(cells.begin(), cells.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
@@ -809,12 +906,13 @@ void flatten(const Context& c, Hierarchy& h) {
     thread_local std::vector<SlopedLink> sloped;
     flat.clear();
     sloped.clear();
+    const double open = leaf.open();  // the leaf's mean irradiance: its open part's times this
     for (const Node* n = &leaf; n; n = n->parent)
       for (const Link& l : n->links) {
         if (!(l.visibility > 0)) continue;
         source_terms(c, leaf.centroid, c.normal(leaf), *l.source, false, n == &leaf ? l.factor : -1.0,
                      [&](const Node& s, double f, const Moment& m, double) {
-                       const float v = l.visibility, fv = float(f * double(v));
+                       const float v = float(double(l.visibility) * open), fv = float(f * double(v));
                        if (m[0] == 0 && m[1] == 0) flat.push_back({s.id, fv});
                        else sloped.push_back({s.id, fv, {m[0] * v, m[1] * v}});
                      });
@@ -853,7 +951,7 @@ RgbD gather_clusters(const Node& leaf, const Vec3& x, const Vec3& n) {
 void gather(const Context& c, Hierarchy& h) {
   tbb::parallel_for(std::size_t(0), h.leaves.size(), [&](std::size_t i) {
     Node& n = *h.leaves[i];
-    RgbD g = gather_clusters(n, n.centroid, c.normal(n));
+    RgbD g = gather_clusters(n, n.centroid, c.normal(n)) * n.open();
     for (const FlatLink& l : n.flat) g += h.all[l.source]->reflected * double(l.factor);
     for (const SlopedLink& l : n.sloped) g += sent(*h.all[l.source], double(l.factor), l.moment);
     n.indirect = g;
@@ -1011,6 +1109,8 @@ void set_tolerances(Context& c, double power) {
   c.quadrature_floor = 1e-4 * power / std::max(area, 1e-300);
   c.quadrature_edge = c.min_edge / 8;
   c.plane_tolerance = SceneTolerances::of(c.scene).length;
+  c.side_offset = SceneTolerances::of(c.scene).side_offset;
+  c.occludable = c.pairs.polygons_in_partial_pairs();
   for (const ScenePolygon& poly : c.scene.polygons) c.frames.push_back(Frame::from_polygon(poly.vertices));
   Contacts contacts = contact_polygons(c.scene, c.pairs.polygon_tree(), SceneTolerances::of(c.scene).coincident);
   c.contacts = std::move(contacts.cut);

@@ -175,6 +175,15 @@ std::vector<int> PairTable::occluders_seen_from(int light, int receiver, const V
   return out;
 }
 
+std::vector<bool> PairTable::polygons_in_partial_pairs() const {
+  std::vector<bool> out(n_, !full_);
+  if (!full_) return out;
+  for (std::size_t a = 0; a < n_; ++a)
+    for (std::size_t b = 0; b < n_; ++b)
+      if (a != b && table_[a * n_ + b] == PairClass::partial) out[a] = out[b] = true;
+  return out;
+}
+
 PairTable::Counts PairTable::light_pair_counts() const {
   Counts c;
   for (int l : scene_->lights)

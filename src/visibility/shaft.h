@@ -87,6 +87,10 @@ class PairTable {
   /// Exact direct light at p needs no others.
   std::vector<int> occluders_seen_from(int light, int receiver, const Vec3& p) const;
 
+  /// Per polygon, whether some pair it takes part in (either way round) may
+  /// be occluded; every polygon when the table holds light rows only.
+  std::vector<bool> polygons_in_partial_pairs() const;
+
   /// The polygons' bounding-box tree the table was built with.
   const BoxTree& polygon_tree() const { return tree_; }
 
