@@ -15,6 +15,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -22,6 +23,7 @@
 #include "io/image.h"
 #include "io/ply.h"
 #include "support/run.h"
+#include "util/log.h"
 
 namespace penumbra {
 namespace {
@@ -476,6 +478,26 @@ TEST(Cli, ProgressFollowsTheLogLevel) {
   EXPECT_EQ(info.find("  0.0%"), std::string::npos) << "a log gets the stage's line when it ends, not its steps";
   EXPECT_EQ(warning.find("100.0%"), std::string::npos) << warning;
   EXPECT_EQ(quiet.find("100.0%"), std::string::npos) << quiet;
+}
+
+// A long stage in a log (stderr not a terminal) writes a line with the
+// percentage and the time left every log period, and its line at the end.
+TEST(Cli, ALongStageWritesALineEveryPeriodToALog) {
+  const bool was_quiet = quiet();
+  set_quiet(false);
+  testing::internal::CaptureStderr();
+  {
+    Progress p("long stage", 4, /*log_period=*/0.3);
+    p.advance();  // at once: within the first period, no line
+    std::this_thread::sleep_for(std::chrono::milliseconds(1100));
+    p.advance();  // 2 of 4 after a second: a line, about 1 s left
+    p.advance();  // within 100 ms of the last: not even looked at
+  }
+  const std::string err = testing::internal::GetCapturedStderr();
+  set_quiet(was_quiet);
+  EXPECT_EQ(err.find(" 25.0%"), std::string::npos) << err;
+  EXPECT_TRUE(std::regex_search(err, std::regex("long stage          50\\.0%  [0-9]+ s left\n"))) << err;
+  EXPECT_NE(err.find("long stage         100.0%"), std::string::npos) << err;
 }
 
 TEST(Cli, MissingSceneNamesTheFile) {

@@ -28,8 +28,11 @@ void log_message(LogLevel level, const std::string& text) {
   std::fprintf(stderr, "%s%s\n", prefix, text.c_str());
 }
 
-Progress::Progress(std::string stage, std::uint64_t total)
-    : stage_(std::move(stage)), total_(total), start_(std::chrono::steady_clock::now()) {}
+Progress::Progress(std::string stage, std::uint64_t total, double log_period)
+    : stage_(std::move(stage)),
+      total_(total),
+      log_period_ms_(std::int64_t(log_period * 1000)),
+      start_(std::chrono::steady_clock::now()) {}
 
 Progress::~Progress() { done(); }
 
@@ -57,9 +60,6 @@ void Progress::done() {
 void Progress::draw(bool) {
   double pct = total_ ? 100.0 * double(count_.load()) / double(total_) : 100.0;
   if (pct > 100) pct = 100;
-  // A terminal gets the percentage redrawn in place, with the time left; a
-  // log file only the line done() writes, one per stage.
-  if (!isatty(STDERR_FILENO)) return;
   // The time left at the rate so far, once there is a rate to go by.
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   const std::uint64_t n = count_.load();
@@ -67,6 +67,15 @@ void Progress::draw(bool) {
   if (n > 0 && n < total_ && elapsed >= 1.0)
     std::snprintf(eta, sizeof eta, "  %.0f s left", elapsed * double(total_ - n) / double(n));
   std::lock_guard out(g_stderr_mutex);
+  // A terminal gets the percentage redrawn in place; a log a line every
+  // log period, besides the one done() writes.
+  if (!isatty(STDERR_FILENO)) {
+    const auto ms = std::int64_t(elapsed * 1000);
+    if (ms - last_log_ms_ < log_period_ms_) return;
+    last_log_ms_ = ms;
+    std::fprintf(stderr, "%-18s %5.1f%%%s\n", stage_.c_str(), pct, eta);
+    return;
+  }
   std::fprintf(stderr, "\r%-18s %5.1f%%%s   ", stage_.c_str(), pct, eta);
   std::fflush(stderr);
 }

@@ -35,12 +35,15 @@ void log_debug(fmt::format_string<Args...> f, Args&&... args) {
 }
 
 /// A percentage for one named stage on stderr: on a terminal redrawn at most
-/// every 100 ms with the time left; in a log one line when it is done. Shown
-/// at --log-level info and above, never with --quiet. Thread safe: workers
+/// every 100 ms with the time left; in a log a line with the time left every
+/// `log_period` seconds of a long stage (a run of hours, piped to a file,
+/// shows it is alive and when it will end) and one when it is done. Shown at
+/// --log-level info and above, never with --quiet. Thread safe: workers
 /// call advance() from anywhere.
 class Progress {
  public:
-  Progress(std::string stage, std::uint64_t total);
+  static constexpr double kLogPeriod = 30;  // seconds between a log's lines
+  Progress(std::string stage, std::uint64_t total, double log_period = kLogPeriod);
   ~Progress();
   Progress(const Progress&) = delete;
   Progress& operator=(const Progress&) = delete;
@@ -53,6 +56,8 @@ class Progress {
   std::uint64_t total_;
   std::atomic<std::uint64_t> count_{0};
   std::atomic<std::int64_t> last_draw_ms_{-1000};
+  std::int64_t log_period_ms_;
+  std::int64_t last_log_ms_ = 0;  // under the stderr lock
   std::chrono::steady_clock::time_point start_;
   std::mutex mutex_;
   bool finished_ = false;
