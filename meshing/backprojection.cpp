@@ -20,7 +20,10 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <iterator>
+#include <numeric>
+#include <span>
 #include <vector>
 
 #include "geometry/polygon.h"
@@ -60,11 +63,40 @@ struct Box2 {
   }
 };
 
-/// A projected occluder (or a convex piece of one): convex, counter-clockwise,
-/// no repeated or collinear vertices, in the light's 2D frame.
-struct Piece {
-  std::vector<Ik::Point_2> hull;
-  Box2 box;
+/// Convex loops (counter-clockwise) kept end to end in one array, each with
+/// its bounding box and area: the projected occluders (convex, no repeated
+/// or collinear vertices) and the visible fragments of the light. A point
+/// under thousands of occluders made and dropped a vector per piece and per
+/// fragment; malloc and free were an eighth of the exact direct light.
+/// Kept per thread and cleared per point, they stop allocating once warm.
+class Loops {
+ public:
+  struct Item {
+    std::uint32_t begin = 0, count = 0;
+    Box2 box;
+    double area = 0;
+  };
+  void clear() {
+    points_.clear();
+    items_.clear();
+  }
+  /// Appends a loop; its box is computed here, its area is the caller's.
+  void add(std::span<const Vec2> loop, double area) {
+    Item item{std::uint32_t(points_.size()), std::uint32_t(loop.size()), {}, area};
+    for (const Vec2& q : loop) {
+      points_.push_back(q);
+      item.box.extend(q);
+    }
+    items_.push_back(item);
+  }
+  std::size_t size() const { return items_.size(); }
+  bool empty() const { return items_.empty(); }
+  const Item& item(std::size_t i) const { return items_[i]; }
+  std::span<const Vec2> loop(std::size_t i) const { return {points_.data() + items_[i].begin, items_[i].count}; }
+
+ private:
+  std::vector<Vec2> points_;
+  std::vector<Item> items_;
 };
 
 /// Sutherland–Hodgman against one half-space. A crossing point is computed
@@ -109,19 +141,20 @@ class Projector {
   const Box2& light_box() const { return light_box_; }
   const Frame& frame() const { return frame_; }
 
-  /// The projection of a convex polygon (p-relative vertices); false when
-  /// nothing of it with area is left between the planes over the light.
-  /// The clips take turns between two buffers of the thread's: a point under
-  /// thousands of occluders clipped each six times, and the allocations
-  /// were a sixth of the exact direct light's time.
-  bool project(const std::vector<Vec3>& polygon, double area_tol, Piece& piece) const {
+  /// The projection of a convex polygon (p-relative vertices), appended to
+  /// `pieces` unless nothing of it with area is left between the planes over
+  /// the light. The clips take turns between two buffers of the thread's: a
+  /// point under thousands of occluders clipped each six times, and the
+  /// allocations were a sixth of the exact direct light's time.
+  void project(const std::vector<Vec3>& polygon, double area_tol, Loops& pieces) const {
     thread_local std::vector<Vec3> a, b;
-    thread_local std::vector<Ik::Point_2> pts;
+    thread_local std::vector<Ik::Point_2> pts, hull;
+    thread_local std::vector<Vec2> loop;
     a = polygon;
     for (const HalfSpace& h : planes_) {
       clip(a, h, b);
       std::swap(a, b);
-      if (a.size() < 3) return false;
+      if (a.size() < 3) return;
     }
     const std::vector<Vec3>& w = a;
     pts.clear();
@@ -134,17 +167,19 @@ class Projector {
     // The projection of a convex polygon is convex; the hull only removes
     // the duplicates, collinear points and rounding dents, which makes it
     // simple and counter-clockwise as the Boolean operations require.
-    piece.hull.clear();
-    CGAL::convex_hull_2(pts.begin(), pts.end(), std::back_inserter(piece.hull));
-    if (piece.hull.size() < 3) return false;
-    piece.box = {};
+    hull.clear();
+    CGAL::convex_hull_2(pts.begin(), pts.end(), std::back_inserter(hull));
+    if (hull.size() < 3) return;
+    loop.clear();
+    Box2 box;
     double area2 = 0;
-    for (std::size_t i = 0, k = piece.hull.size(); i < k; ++i) {
-      const auto &a = piece.hull[i], &b = piece.hull[(i + 1) % k];
-      piece.box.extend({a.x(), a.y()});
+    for (std::size_t i = 0, k = hull.size(); i < k; ++i) {
+      const auto &a = hull[i], &b = hull[(i + 1) % k];
+      loop.push_back({a.x(), a.y()});
+      box.extend(loop.back());
       area2 += a.x() * b.y() - a.y() * b.x();
     }
-    return 0.5 * area2 > area_tol && !piece.box.apart(light_box_);
+    if (0.5 * area2 > area_tol && !box.apart(light_box_)) pieces.add(loop, signed_area(loop));
   }
 
  private:
@@ -197,12 +232,11 @@ bool edge_on(const ScenePolygon& occ, const Vec3& p, double tol) {
   return std::abs(dot(p - occ.centroid, occ.normal)) <= tol + dev;
 }
 
-/// The projections of every occluder that reaches over the light.
-std::vector<Piece> project_occluders(const Scene& scene, const Vec3& p, int light,
-                                     std::span<const int> occluders, const Projector& proj,
-                                     double tol, double area_tol) {
-  std::vector<Piece> pieces;
-  Piece piece;
+/// The projections of every occluder that reaches over the light, into
+/// `pieces`.
+void project_occluders(const Scene& scene, const Vec3& p, int light, std::span<const int> occluders,
+                       const Projector& proj, double tol, double area_tol, Loops& pieces) {
+  pieces.clear();
   for (const int o : occluders) {
     if (o == light || o < 0 || std::size_t(o) >= scene.polygons.size()) continue;
     const ScenePolygon& occ = scene.polygons[std::size_t(o)];
@@ -211,25 +245,24 @@ std::vector<Piece> project_occluders(const Scene& scene, const Vec3& p, int ligh
     w.clear();
     for (const Vec3& v : occ.vertices) w.push_back(v - p);
     if (is_convex(occ, tol)) {
-      if (proj.project(w, area_tol, piece)) pieces.push_back(piece);
+      proj.project(w, area_tol, pieces);
       continue;
     }
     // A non-convex occluder goes in as triangles: each projects convex, and
     // the union puts them back together exactly along shared edges.
     for (const auto& t : triangulate_polygon(occ.vertices))
-      if (proj.project({w[std::size_t(t[0])], w[std::size_t(t[1])], w[std::size_t(t[2])]}, area_tol, piece))
-        pieces.push_back(piece);
+      proj.project({w[std::size_t(t[0])], w[std::size_t(t[1])], w[std::size_t(t[2])]}, area_tol, pieces);
   }
-  return pieces;
 }
 
 /// The light lies inside one convex piece: all its vertices do.
-bool covers(const Piece& piece, const std::vector<Vec2>& light2) {
-  const auto& h = piece.hull;
+bool covers(std::span<const Vec2> h, const std::vector<Vec2>& light2) {
   for (const Vec2& q : light2) {
     const Ik::Point_2 x(q.x, q.y);
-    for (std::size_t i = 0, k = h.size(); i < k; ++i)
-      if (CGAL::orientation(h[i], h[(i + 1) % k], x) == CGAL::RIGHT_TURN) return false;
+    for (std::size_t i = 0, k = h.size(); i < k; ++i) {
+      const Vec2 &a = h[i], &b = h[(i + 1) % k];
+      if (CGAL::orientation(Ik::Point_2(a.x, a.y), Ik::Point_2(b.x, b.y), x) == CGAL::RIGHT_TURN) return false;
+    }
   }
   return true;
 }
@@ -274,7 +307,7 @@ struct Evaluator {
     for (It v = begin; v != end; ++v) q.push_back({CGAL::to_double(v->x()), CGAL::to_double(v->y())});
     return to_world(q, out);
   }
-  double to_world(const std::vector<Vec2>& q, std::vector<Vec3>& out) const {
+  double to_world(std::span<const Vec2> q, std::vector<Vec3>& out) const {
     out.clear();
     for (const Vec2& x : q) out.push_back(frame.to_world(x));
     return std::abs(signed_area(q));
@@ -291,15 +324,13 @@ struct Evaluator {
   }
 };
 
-ExactPolygon exact_polygon(const Piece& piece) {
-  ExactPolygon poly;
-  for (const auto& q : piece.hull) poly.push_back({q.x(), q.y()});
-  return poly;
-}
-
-std::vector<ExactPolygon> exact_blockers(const std::vector<Piece>& pieces) {
+std::vector<ExactPolygon> exact_blockers(const Loops& pieces) {
   std::vector<ExactPolygon> blockers;
-  for (const Piece& piece : pieces) blockers.push_back(exact_polygon(piece));
+  for (std::size_t i = 0; i < pieces.size(); ++i) {
+    ExactPolygon poly;
+    for (const Vec2& q : pieces.loop(i)) poly.push_back({q.x, q.y});
+    blockers.push_back(std::move(poly));
+  }
   return blockers;
 }
 
@@ -351,7 +382,7 @@ VisibleLight subtract(const std::vector<ExactPolygon>& blockers, const std::vect
 /// Keeps the part of a convex loop left of the line a -> b (Sutherland &
 /// Hodgman 1974, in double: the loops are convex, so a crossing rounds by
 /// an ulp and nothing flips).
-void clip_left(const std::vector<Vec2>& loop, const Vec2& a, const Vec2& b, std::vector<Vec2>& out) {
+void clip_left(std::span<const Vec2> loop, const Vec2& a, const Vec2& b, std::vector<Vec2>& out) {
   out.clear();
   const Vec2 d = b - a;
   auto side = [&](const Vec2& q) { return d.x * (q.y - a.y) - d.y * (q.x - a.x); };
@@ -363,46 +394,37 @@ void clip_left(const std::vector<Vec2>& loop, const Vec2& a, const Vec2& b, std:
   }
 }
 
-/// A convex part of the visible light, with its bounding box.
-struct Fragment {
-  std::vector<Vec2> loop;
-  Box2 box;
-};
-
-Fragment make_fragment(std::vector<Vec2> loop) {
-  Fragment f{std::move(loop), {}};
-  for (const Vec2& q : f.loop) f.box.extend(q);
-  return f;
-}
-
 /// The parts of a convex fragment outside a convex piece, appended to `out`
 /// as convex fragments: the part right of the piece's first edge, then the
 /// part right of the second edge and left of the first, and so on, which
 /// tile fragment minus piece. Parts with no more area than `sliver` (the
 /// rounding along a shared edge) are dropped.
-void add_outside(std::vector<Vec2> loop, const std::vector<Vec2>& piece, double sliver, std::vector<Fragment>& out) {
-  thread_local std::vector<Vec2> outside, inside;  // clipped into the thread's buffers; kept parts copied out
+void add_outside(std::span<const Vec2> fragment, std::span<const Vec2> piece, double sliver, Loops& out) {
+  thread_local std::vector<Vec2> loop, outside, inside;  // clipped into the thread's buffers; kept parts copied out
+  loop.assign(fragment.begin(), fragment.end());
   for (std::size_t i = 0, k = piece.size(); i < k; ++i) {
     const Vec2 &a = piece[i], &b = piece[(i + 1) % k];
     clip_left(loop, b, a, outside);
-    if (outside.size() >= 3 && std::abs(signed_area(outside)) > sliver) out.push_back(make_fragment(outside));
+    if (outside.size() >= 3) {
+      const double area = std::abs(signed_area(outside));
+      if (area > sliver) out.add(outside, area);
+    }
     clip_left(loop, a, b, inside);
     std::swap(loop, inside);
     if (loop.size() < 3 || std::abs(signed_area(loop)) <= sliver) return;
   }
 }
 
-/// The light as convex fragments: itself when convex and counter-clockwise,
-/// else its triangles.
-std::vector<Fragment> light_fragments(const std::vector<Vec2>& light2) {
-  if (convex_ccw(light2)) return {make_fragment(light2)};
-  std::vector<Fragment> out;
+/// The light as convex fragments, into `out`: itself when convex and
+/// counter-clockwise, else its triangles.
+void light_fragments(const std::vector<Vec2>& light2, Loops& out) {
+  out.clear();
+  if (convex_ccw(light2)) return out.add(light2, std::abs(signed_area(light2)));
   for (const auto& t : triangulate_polygon_2d(light2)) {
-    std::vector<Vec2> tri{light2[std::size_t(t[0])], light2[std::size_t(t[1])], light2[std::size_t(t[2])]};
+    std::array<Vec2, 3> tri{light2[std::size_t(t[0])], light2[std::size_t(t[1])], light2[std::size_t(t[2])]};
     if (signed_area(tri) < 0) std::swap(tri[1], tri[2]);
-    out.push_back(make_fragment(std::move(tri)));
+    out.add(tri, std::abs(signed_area(tri)));
   }
-  return out;
 }
 
 /// The light minus the union of the pieces, as disjoint convex fragments:
@@ -413,30 +435,30 @@ std::vector<Fragment> light_fragments(const std::vector<Vec2>& light2) {
 /// The factor is additive over the fragments (Lambert's formula per loop).
 /// Unions cut into more than `kBudget` fragments go to the exact Boolean
 /// operations instead.
-VisibleLight subtract_pieces(const std::vector<Piece>& pieces, const std::vector<Vec2>& light2, const Evaluator& ev) {
+VisibleLight subtract_pieces(const Loops& pieces, const std::vector<Vec2>& light2, const Evaluator& ev) {
   constexpr std::size_t kBudget = 8192;
-  std::vector<std::pair<double, std::vector<Vec2>>> hulls;
-  for (const Piece& piece : pieces) {
-    std::vector<Vec2> hull;
-    for (const auto& q : piece.hull) hull.push_back({q.x(), q.y()});
-    hulls.emplace_back(signed_area(hull), std::move(hull));
-  }
-  std::stable_sort(hulls.begin(), hulls.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
-  std::vector<Fragment> visible = light_fragments(light2), next;
-  for (std::size_t h = 0; h < hulls.size() && !visible.empty(); ++h) {
-    const Fragment cut = make_fragment(hulls[h].second);
+  thread_local std::vector<std::size_t> order;
+  order.resize(pieces.size());
+  std::iota(order.begin(), order.end(), std::size_t(0));
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return pieces.item(a).area > pieces.item(b).area; });
+  thread_local Loops visible, next;
+  light_fragments(light2, visible);
+  for (std::size_t h = 0; h < order.size() && !visible.empty(); ++h) {
+    const std::span<const Vec2> cut = pieces.loop(order[h]);
+    const Box2& cut_box = pieces.item(order[h]).box;
     next.clear();
-    for (Fragment& f : visible) {
-      if (f.box.apart(cut.box)) next.push_back(std::move(f));
-      else add_outside(std::move(f.loop), cut.loop, ev.sliver, next);
+    for (std::size_t f = 0; f < visible.size(); ++f) {
+      if (visible.item(f).box.apart(cut_box)) next.add(visible.loop(f), visible.item(f).area);
+      else add_outside(visible.loop(f), cut, ev.sliver, next);
     }
     std::swap(visible, next);
     if (visible.size() > kBudget) return subtract(exact_blockers(pieces), light2, ev);
   }
   double area = 0, factor = 0;
   std::vector<Vec3> loop;
-  for (const Fragment& f : visible) {
-    area += ev.to_world(f.loop, loop);
+  for (std::size_t f = 0; f < visible.size(); ++f) {
+    area += ev.to_world(visible.loop(f), loop);
     factor += ev.factor(loop);
   }
   return ev.result(area, factor);
@@ -471,10 +493,11 @@ VisibleLight visible_light_factor(const Scene& scene, const Vec3& p, const Vec3&
   const std::vector<Vec2>& light2 = proj.light2();
   // Area tolerance: a band of width tol along the light's whole boundary.
   const double area_tol = tol * perimeter(light2);
-  const std::vector<Piece> pieces = project_occluders(scene, p, light, occluders, proj, tol, area_tol);
+  thread_local Loops pieces;
+  project_occluders(scene, p, light, occluders, proj, tol, area_tol, pieces);
   if (pieces.empty()) return open;
-  for (const Piece& piece : pieces)
-    if (covers(piece, light2)) return {0, 0};
+  for (std::size_t i = 0; i < pieces.size(); ++i)
+    if (covers(pieces.loop(i), light2)) return {0, 0};
 
   const Evaluator ev{proj.frame(), p, n, L.normal, unoccluded, area_tol, area_tol / 64, std::abs(signed_area(light2))};
   return subtract_pieces(pieces, light2, ev);
