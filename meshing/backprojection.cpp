@@ -75,10 +75,12 @@ class Loops {
     std::uint32_t begin = 0, count = 0;
     Box2 box;
     double area = 0;
+    bool removed = false;
   };
   void clear() {
     points_.clear();
     items_.clear();
+    removed_ = 0;
   }
   /// Appends a loop; its box is computed here, its area is the caller's.
   void add(std::span<const Vec2> loop, double area) {
@@ -90,6 +92,18 @@ class Loops {
     items_.push_back(item);
   }
   std::size_t size() const { return items_.size(); }
+  /// Marks a loop removed; its place stays until compact_into().
+  void remove(std::size_t i) {
+    items_[i].removed = true;
+    ++removed_;
+  }
+  std::size_t removed() const { return removed_; }
+  /// The loops not removed, in their order, into `out` (cleared first).
+  void compact_into(Loops& out) const {
+    out.clear();
+    for (std::size_t i = 0; i < size(); ++i)
+      if (!items_[i].removed) out.add(loop(i), items_[i].area);
+  }
   bool empty() const { return items_.empty(); }
   const Item& item(std::size_t i) const { return items_[i]; }
   std::span<const Vec2> loop(std::size_t i) const { return {points_.data() + items_[i].begin, items_[i].count}; }
@@ -97,6 +111,7 @@ class Loops {
  private:
   std::vector<Vec2> points_;
   std::vector<Item> items_;
+  std::size_t removed_ = 0;
 };
 
 /// Sutherland–Hodgman against one half-space. A crossing point is computed
@@ -232,6 +247,18 @@ bool edge_on(const ScenePolygon& occ, const Vec3& p, double tol) {
   return std::abs(dot(p - occ.centroid, occ.normal)) <= tol + dev;
 }
 
+/// True when p, outside the bounding box of a closed surface by more than
+/// tol, sees one of its polygons from behind: the surface's front faces
+/// cast every shadow it casts on p (closed_surfaces), so its back faces need
+/// not be projected (half the facets of a tessellated solid).
+bool seen_from_behind_closed(const Scene& scene, int o, const Vec3& p, double tol) {
+  if (std::size_t(o) >= scene.closed_bounds.size() || scene.closed_bounds[std::size_t(o)].empty()) return false;
+  const ScenePolygon& occ = scene.polygons[std::size_t(o)];
+  Bounds3 at;
+  at.extend(p);
+  return dot(p - occ.centroid, occ.normal) < 0 && !scene.closed_bounds[std::size_t(o)].overlaps(at, tol);
+}
+
 /// The projections of every occluder that reaches over the light, into
 /// `pieces`.
 void project_occluders(const Scene& scene, const Vec3& p, int light, std::span<const int> occluders,
@@ -240,7 +267,8 @@ void project_occluders(const Scene& scene, const Vec3& p, int light, std::span<c
   for (const int o : occluders) {
     if (o == light || o < 0 || std::size_t(o) >= scene.polygons.size()) continue;
     const ScenePolygon& occ = scene.polygons[std::size_t(o)];
-    if (occ.vertices.size() < 3 || occ.area <= 0 || edge_on(occ, p, tol)) continue;
+    if (occ.vertices.size() < 3 || occ.area <= 0 || edge_on(occ, p, tol) || seen_from_behind_closed(scene, o, p, tol))
+      continue;
     thread_local std::vector<Vec3> w;
     w.clear();
     for (const Vec3& v : occ.vertices) w.push_back(v - p);
@@ -442,22 +470,30 @@ VisibleLight subtract_pieces(const Loops& pieces, const std::vector<Vec2>& light
   std::iota(order.begin(), order.end(), std::size_t(0));
   std::stable_sort(order.begin(), order.end(),
                    [&](std::size_t a, std::size_t b) { return pieces.item(a).area > pieces.item(b).area; });
-  thread_local Loops visible, next;
+  // A fragment a piece cuts is removed and its outside parts appended; the
+  // others stay where they are (a tessellated object's thousands of facets
+  // each meet a few of hundreds of fragments). Removed places are dropped
+  // once they are as many as the live ones.
+  thread_local Loops visible, spare;
   light_fragments(light2, visible);
-  for (std::size_t h = 0; h < order.size() && !visible.empty(); ++h) {
+  for (std::size_t h = 0; h < order.size() && visible.size() > visible.removed(); ++h) {
     const std::span<const Vec2> cut = pieces.loop(order[h]);
     const Box2& cut_box = pieces.item(order[h]).box;
-    next.clear();
-    for (std::size_t f = 0; f < visible.size(); ++f) {
-      if (visible.item(f).box.apart(cut_box)) next.add(visible.loop(f), visible.item(f).area);
-      else add_outside(visible.loop(f), cut, ev.sliver, next);
+    for (std::size_t f = 0, n = visible.size(); f < n; ++f) {
+      if (visible.item(f).removed || visible.item(f).box.apart(cut_box)) continue;
+      visible.remove(f);
+      add_outside(visible.loop(f), cut, ev.sliver, visible);
     }
-    std::swap(visible, next);
-    if (visible.size() > kBudget) return subtract(exact_blockers(pieces), light2, ev);
+    if (2 * visible.removed() > visible.size()) {
+      visible.compact_into(spare);
+      std::swap(visible, spare);
+    }
+    if (visible.size() - visible.removed() > kBudget) return subtract(exact_blockers(pieces), light2, ev);
   }
   double area = 0, factor = 0;
   std::vector<Vec3> loop;
   for (std::size_t f = 0; f < visible.size(); ++f) {
+    if (visible.item(f).removed) continue;
     area += ev.to_world(visible.loop(f), loop);
     factor += ev.factor(loop);
   }

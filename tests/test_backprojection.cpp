@@ -311,6 +311,52 @@ TEST(Backprojection, OccluderContainingPDoesNotBlock) {
   expect_matches_monte_carlo(t, p, n, 9);
 }
 
+TEST(Backprojection, TheBackFacesOfAClosedSolidChangeNothingOutsideIt) {
+  // A closed box floating above the floor and a closed octahedron: from
+  // points outside their bounding boxes the back faces are skipped
+  // (closed_surfaces), and the visible light is what it is with them. (For
+  // a point outside a closed solid the front faces alone and the back faces
+  // alone each cast its whole shadow.)
+  test::SceneBuilder b;
+  const int m = b.material("m", {0.5f, 0.5f, 0.5f});
+  b.box({-0.4, -0.3, 0.3}, {0.1, 0.2, 0.6}, m);
+  const Vec3 c{0.5, 0.4, 0.5};
+  const Vec3 x{0.2, 0, 0}, y{0, 0.2, 0}, z{0, 0, 0.2};
+  for (const Vec3 sx : {x, -x})
+    for (const Vec3 sy : {y, -y})
+      for (const Vec3 sz : {z, -z}) {
+        std::vector<Vec3> t{c + sx, c + sy, c + sz};
+        if (dot(cross(sy - sx, sz - sx), sx + sy + sz) < 0) std::swap(t[1], t[2]);
+        b.polygon(t, m);
+      }
+  // And a box without a bottom, hanging: open, its top seen from below hides
+  // the light, and must be projected.
+  b.box({0.5, -0.9, 0.3}, {0.9, -0.5, 0.6}, m);
+  const Scene solids = b.build();
+  std::vector<Loop> faces;
+  for (const ScenePolygon& p : solids.polygons)
+    if (&p - solids.polygons.data() < 14 || p.normal.z > -0.5) faces.push_back(p.vertices);
+  LitScene s = make_setup(square_light(0, 0, 1, 1), faces);
+  for (std::size_t p = 2; p < s.scene.polygons.size(); ++p)
+    ASSERT_EQ(s.scene.closed_bounds[p].empty(), p >= 2 + 6 + 8) << p;
+  LitScene all = s;
+  all.scene.closed_bounds.assign(all.scene.polygons.size(), Bounds3{});
+  int partly = 0;
+  for (double u = -1.5; u <= 1.5; u += 0.125)
+    for (double v = -1.5; v <= 1.5; v += 0.125) {
+      const Vec3 p{u, v, 0};
+      const VisibleLight culled = visible(s, p, kUp), whole = visible(all, p, kUp);
+      EXPECT_NEAR(culled.factor, whole.factor, 1e-12 + 1e-9 * whole.factor) << p;
+      EXPECT_EQ(culled.visibility_class, whole.visibility_class) << p;
+      partly += whole.visibility_class == 1;
+    }
+  EXPECT_GT(partly, 50) << "the solids shadow much of the floor";
+  // Against independent truth: under the open box, the octahedron, beside the box.
+  expect_matches_monte_carlo(s, {0.625, -0.75, 0}, kUp, 21, 200000);
+  expect_matches_monte_carlo(s, {0.75, 0.5, 0}, kUp, 22, 200000);
+  expect_matches_monte_carlo(s, {-0.5, 0.25, 0}, kUp, 23, 200000);
+}
+
 std::vector<Loop> box_faces(const Vec3& lo, const Vec3& hi) {
   test::SceneBuilder b;
   const int m = b.material("m", {0.5f, 0.5f, 0.5f});

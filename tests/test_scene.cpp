@@ -18,6 +18,7 @@
 #include "scene/obj_loader.h"
 #include "scene/scene.h"
 #include "support/run.h"
+#include "support/scene_builder.h"
 #include "util/error.h"
 
 #ifndef PENUMBRA_SOURCE_DIR
@@ -201,6 +202,66 @@ TEST(ClosedBox, LoadsWithInwardNormals) {
   ASSERT_TRUE(cam.has_value());
   const CameraSpec c = load_camera(*cam);
   for (int i = 0; i < 3; ++i) EXPECT_TRUE(c.eye[i] > 0 && c.eye[i] < 1);
+}
+
+// ---- closed surfaces ---------------------------------------------------------------
+
+/// A UV sphere whose seam and poles share their points exactly (as a file's
+/// indices would): rings x segments, outward.
+std::vector<std::vector<Vec3>> shared_point_sphere(const Vec3& c, double r, int rings, int segments) {
+  auto at = [&](int i, int j) {
+    if (i == 0 || i == rings) return c + Vec3{0, 0, i == 0 ? r : -r};
+    const double th = kPi * i / rings, ph = 2 * kPi * (j % segments) / segments;
+    return c + Vec3{std::sin(th) * std::cos(ph), std::sin(th) * std::sin(ph), std::cos(th)} * r;
+  };
+  std::vector<std::vector<Vec3>> out;
+  for (int i = 0; i < rings; ++i)
+    for (int j = 0; j < segments; ++j) {
+      if (i > 0) out.push_back({at(i, j), at(i + 1, j), at(i, j + 1)});
+      if (i + 1 < rings) out.push_back({at(i, j + 1), at(i + 1, j), at(i + 1, j + 1)});
+    }
+  return out;
+}
+
+TEST(ClosedSurfaces, SolidsAreClosedAndAnythingWithAHoleCrackOrFlipIsNot) {
+  test::SceneBuilder b;
+  const int m = b.material("m", {0.5f, 0.5f, 0.5f});
+  b.box({0, 0, 0}, {1, 1, 1}, m);                                // 0-5: closed
+  b.box({2, 0, 0}, {3, 1, 1}, m, false, /*bottom=*/false);       // 6-10: open at the bottom
+  for (const auto& t : shared_point_sphere({5, 0, 0}, 1, 6, 8)) b.polygon(t, m);  // 11-90: closed
+  b.quad({7, 0, 0}, {8, 0, 0}, {8, 1, 0}, {7, 1, 0}, m);         // 91: a lone quad
+  b.box({9, 0, 0}, {10, 1, 1}, m, /*inward=*/true);               // 92-97: closed, facing in
+  Scene s = b.build();
+  auto closed = [&](std::size_t first, std::size_t last) {
+    for (std::size_t p = first; p <= last; ++p)
+      if (s.closed_bounds[p].empty()) return false;
+    return true;
+  };
+  auto open = [&](std::size_t first, std::size_t last) {
+    for (std::size_t p = first; p <= last; ++p)
+      if (!s.closed_bounds[p].empty()) return false;
+    return true;
+  };
+  ASSERT_EQ(s.polygons.size(), 98u);
+  EXPECT_TRUE(closed(0, 5));
+  EXPECT_NEAR(s.closed_bounds[0].hi.x, 1, 0);
+  EXPECT_TRUE(open(6, 10));
+  EXPECT_TRUE(closed(11, 90));
+  EXPECT_NEAR(s.closed_bounds[11].lo.x, 4, 1e-12);
+  EXPECT_TRUE(open(91, 91));
+  EXPECT_TRUE(closed(92, 97));
+  // A face turned over: its edges run the same way as its neighbours'.
+  std::reverse(s.polygons[0].vertices.begin(), s.polygons[0].vertices.end());
+  // A face split in two across its middle: a T-junction on two sides.
+  const std::vector<Vec3> top = s.polygons[92].vertices;
+  s.polygons[92].vertices = {top[0], top[1], (top[1] + top[2]) * 0.5, (top[3] + top[0]) * 0.5};
+  s.polygons.push_back(s.polygons[92]);
+  s.polygons.back().vertices = {(top[3] + top[0]) * 0.5, (top[1] + top[2]) * 0.5, top[2], top[3]};
+  for (ScenePolygon& p : s.polygons) p.update_geometry();
+  s.finalize();
+  EXPECT_TRUE(open(0, 5));
+  EXPECT_TRUE(open(92, 98));
+  EXPECT_TRUE(closed(11, 90));
 }
 
 // ---- loader behaviour on small files -----------------------------------------------

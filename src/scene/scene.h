@@ -44,6 +44,11 @@ struct Scene {
   std::vector<int> lights;             // indices of emissive polygons
   Bounds3 bounds;
   int obj_face_count = 0;              // faces in the OBJ, including skipped ones
+  /// Per polygon, the bounding box of the closed surface it belongs to,
+  /// empty when it belongs to none (closed_surfaces): from a point outside
+  /// that box, the polygon seen from behind casts no shadow that the
+  /// surface's front faces do not cast already.
+  std::vector<Bounds3> closed_bounds;
 
   const Material& material_of(int polygon) const {
     return materials[std::size_t(polygons[std::size_t(polygon)].material)];
@@ -51,9 +56,9 @@ struct Scene {
   /// Length of the bounding box diagonal: the scene's size, which every
   /// geometric tolerance is scaled by.
   double size() const { return length(bounds.diagonal()); }
-  /// Recomputes bounds and lights after polygons were added or changed,
-  /// resolving coplanar overlaps first (remove_covered_parts, which warns
-  /// into `warnings` too when given).
+  /// Recomputes bounds, lights and closed_bounds after polygons were added or
+  /// changed, resolving coplanar overlaps first (remove_covered_parts, which
+  /// warns into `warnings` too when given).
   void finalize(std::vector<std::string>* warnings = nullptr);
 };
 
@@ -81,5 +86,18 @@ struct SceneTolerances {
 /// Polygons that only touch along an edge are left as they are. Warns once
 /// (into `warnings` too, when given); returns the overlaps resolved.
 std::size_t remove_covered_parts(Scene& scene, std::vector<std::string>* warnings = nullptr);
+
+/// Per polygon, the bounding box of the closed, consistently oriented
+/// surface it belongs to (empty for none): polygons joined along shared
+/// edges (vertices at bitwise equal positions, -0 as +0) where every edge of every
+/// polygon of the group is run through once in each direction, by itself
+/// and one neighbour. A ray from a point outside such a solid that passes
+/// through it crosses one of its faces from the front and one from behind
+/// (Crow 1977, "Shadow algorithms for computer graphics", SIGGRAPH '77: the
+/// silhouette of a closed object is that of its front faces), so that
+/// point's shadows need only the faces it sees from the front; outside the
+/// box is outside the solid. A hole, a crack, a T-junction or an edge shared
+/// by three faces leaves the group open.
+std::vector<Bounds3> closed_surfaces(const Scene& scene);
 
 }  // namespace penumbra
