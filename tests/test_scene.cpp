@@ -206,29 +206,12 @@ TEST(ClosedBox, LoadsWithInwardNormals) {
 
 // ---- closed surfaces ---------------------------------------------------------------
 
-/// A UV sphere whose seam and poles share their points exactly (as a file's
-/// indices would): rings x segments, outward.
-std::vector<std::vector<Vec3>> shared_point_sphere(const Vec3& c, double r, int rings, int segments) {
-  auto at = [&](int i, int j) {
-    if (i == 0 || i == rings) return c + Vec3{0, 0, i == 0 ? r : -r};
-    const double th = kPi * i / rings, ph = 2 * kPi * (j % segments) / segments;
-    return c + Vec3{std::sin(th) * std::cos(ph), std::sin(th) * std::sin(ph), std::cos(th)} * r;
-  };
-  std::vector<std::vector<Vec3>> out;
-  for (int i = 0; i < rings; ++i)
-    for (int j = 0; j < segments; ++j) {
-      if (i > 0) out.push_back({at(i, j), at(i + 1, j), at(i, j + 1)});
-      if (i + 1 < rings) out.push_back({at(i, j + 1), at(i + 1, j), at(i + 1, j + 1)});
-    }
-  return out;
-}
-
 TEST(ClosedSurfaces, SolidsAreClosedAndAnythingWithAHoleCrackOrFlipIsNot) {
   test::SceneBuilder b;
   const int m = b.material("m", {0.5f, 0.5f, 0.5f});
   b.box({0, 0, 0}, {1, 1, 1}, m);                                // 0-5: closed
   b.box({2, 0, 0}, {3, 1, 1}, m, false, /*bottom=*/false);       // 6-10: open at the bottom
-  for (const auto& t : shared_point_sphere({5, 0, 0}, 1, 6, 8)) b.polygon(t, m);  // 11-90: closed
+  for (const auto& t : test::uv_sphere({5, 0, 0}, 1, 6, 8)) b.polygon(t, m);  // 11-90: closed
   b.quad({7, 0, 0}, {8, 0, 0}, {8, 1, 0}, {7, 1, 0}, m);         // 91: a lone quad
   b.box({9, 0, 0}, {10, 1, 1}, m, /*inward=*/true);               // 92-97: closed, facing in
   Scene s = b.build();

@@ -74,9 +74,12 @@ inline Scene transformed(Scene s, double scale, const Vec3& offset) {
 
 /// A closed UV sphere (centre c, radius r, z the polar axis) as outward
 /// triangles: rings x segments quads, the polar ones as single triangles.
+/// The seam and the poles share their points exactly, as a file's indices
+/// would make them (so the surface is closed, closed_surfaces).
 inline std::vector<std::vector<Vec3>> uv_sphere(const Vec3& c, double r, int rings, int segments) {
   auto at = [&](int i, int j) {
-    const double th = kPi * i / rings, ph = 2 * kPi * j / segments;
+    if (i == 0 || i == rings) return c + Vec3{0, 0, i == 0 ? r : -r};
+    const double th = kPi * i / rings, ph = 2 * kPi * (j % segments) / segments;
     return c + Vec3{std::sin(th) * std::cos(ph), std::sin(th) * std::sin(ph), std::cos(th)} * r;
   };
   std::vector<std::vector<Vec3>> out;
