@@ -71,7 +71,7 @@ void Progress::draw(bool) {
   // log period, besides the one done() writes.
   if (!isatty(STDERR_FILENO)) {
     const auto ms = std::int64_t(elapsed * 1000);
-    if (ms - last_log_ms_ < log_period_ms_) return;
+    if (ms - last_log_ms_ < log_period_ms_ || n >= total_) return;  // at the end, done()'s line says it
     last_log_ms_ = ms;
     std::fprintf(stderr, "%-18s %5.1f%%%s\n", stage_.c_str(), pct, eta);
     return;
