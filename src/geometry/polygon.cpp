@@ -1,6 +1,8 @@
 #include "geometry/polygon.h"
 
+#include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <numeric>
 
 namespace penumbra {
@@ -71,6 +73,12 @@ Frame Frame::from_polygon(std::span<const Vec3> poly) {
   f.u = normalize(e);
   f.v = cross(f.n, f.u);
   return f;
+}
+
+Vec3 cosine_direction(const Frame& f, double u1, double u2) {
+  const double r = std::sqrt(u1), phi = 2 * std::numbers::pi * u2;
+  const double z = std::sqrt(std::max(0.0, 1 - u1));
+  return f.u * (r * std::cos(phi)) + f.v * (r * std::sin(phi)) + f.n * z;
 }
 
 double signed_area(std::span<const Vec2> poly) {

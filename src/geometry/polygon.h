@@ -41,6 +41,11 @@ struct Frame {
   Vec3 to_world(const Vec2& q) const { return origin + u * q.x + v * q.y; }
 };
 
+/// A unit direction about f.n, cosine-distributed (Malley's method: a
+/// uniform point of the unit disc in (u, v), lifted to the hemisphere) for
+/// u1, u2 uniform in [0, 1).
+Vec3 cosine_direction(const Frame& f, double u1, double u2);
+
 /// Signed area of a 2D polygon (positive when counter-clockwise).
 double signed_area(std::span<const Vec2> poly);
 /// Inside test for a 2D polygon (even-odd); points on the boundary are unspecified.

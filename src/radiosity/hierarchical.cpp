@@ -372,12 +372,11 @@ constexpr int kEnclosureRays = 4;
 /// a point and none leaves it; a ray that escapes or meets a front face
 /// proves it open.
 bool enclosed_point(const Context& c, const Node& n, const Vec3& x, Rng& rng) {
-  const Vec3& nrm = c.normal(n);
-  const Frame& f = c.frames[std::size_t(n.polygon)];
-  const Vec3 from = x + nrm * c.side_offset;
+  const Frame& f = c.frames[std::size_t(n.polygon)];  // its n is the polygon's normal
+  const Vec3 from = x + f.n * c.side_offset;
   for (int k = 0; k < kEnclosureRays; ++k) {
-    const double u = rng.uniform(), phi = 2 * kPi * rng.uniform(), r = std::sqrt(u);
-    const Vec3 d = f.u * (r * std::cos(phi)) + f.v * (r * std::sin(phi)) + nrm * std::sqrt(std::max(0.0, 1 - u));
+    const double u1 = rng.uniform(), u2 = rng.uniform();
+    const Vec3 d = cosine_direction(f, u1, u2);
     const Hit hit = c.vis.intersect({from, d, 0, HUGE_VAL});
     if (!hit.hit || dot(hit.geometric_normal, d) < 0) return false;
   }

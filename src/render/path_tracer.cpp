@@ -47,10 +47,7 @@ struct LightSampler {
 };
 
 Vec3 cosine_direction(const Vec3& n, double u1, double u2) {
-  const Frame f = Frame::from_normal({}, n);
-  const double r = std::sqrt(u1), phi = 2 * kPi * u2;
-  const double z = std::sqrt(std::max(0.0, 1 - u1));
-  return f.u * (r * std::cos(phi)) + f.v * (r * std::sin(phi)) + n * z;
+  return cosine_direction(Frame::from_normal({}, n), u1, u2);
 }
 
 class Tracer {

@@ -83,7 +83,7 @@ std::vector<Bounds3> closed_surfaces(const Scene& scene) {
     for (std::size_t k = 0, m = loops[p].size(); k < m; ++k) {
       const std::uint32_t a = loops[p][k], b = loops[p][(k + 1) % m];
       const auto twin = owner.find(edge_key(b, a));
-      if (a == b || owner[edge_key(a, b)] < 0 || twin == owner.end() || twin->second < 0) {
+      if (a == b || owner.at(edge_key(a, b)) < 0 || twin == owner.end() || twin->second < 0) {
         open[p] = true;
         continue;
       }
