@@ -86,6 +86,22 @@ void count_umbra_pairs(const Scene& s, const Mesh& mesh, const PairTable& pairs,
     if (u) { ++counts.umbra; --counts.partial; }
 }
 
+/// The lit mesh (lit.mesh, its time in lit.timings.mesh, counted from t's
+/// start) and the direct light at its vertices (t restarted after the
+/// mesh). The exact values kept across the refinement passes die here: the
+/// solve never reads them, and at 19,794 box polygons they are millions of
+/// points.
+std::vector<RgbD> mesh_and_direct(const Visibility& bvh, const PairTable& pairs, const DirectOptions& dopt,
+                                  const MeshCommandOptions& options, Timer& t, LitScene& lit) {
+  DirectCache cache;
+  std::vector<RgbD> direct = build_mesh(bvh, pairs, dopt, options, cache, lit);
+  lit.timings.mesh = t.seconds();
+  t.reset();
+  if (direct.size() != lit.mesh.vertex_count())
+    direct = direct_irradiance(lit.scene, lit.mesh, bvh, pairs, dopt, &cache, "direct light (final mesh)");
+  return direct;
+}
+
 }  // namespace
 
 LitScene run_mesh_stage(Scene scene, const MeshCommandOptions& options) {
@@ -104,13 +120,7 @@ LitScene run_mesh_stage(Scene scene, const MeshCommandOptions& options) {
   const DirectOptions dopt = direct_options(options, s, pairs);
   lit.direct_method = options.direct_method == DirectMethod::exact ? "exact" : "sampled";
 
-  DirectCache cache;  // exact direct light, kept across the refinement passes
-  std::vector<RgbD> direct = build_mesh(*bvh, pairs, dopt, options, cache, lit);
-  lit.timings.mesh = t.seconds();
-
-  t.reset();
-  if (direct.size() != lit.mesh.vertex_count())
-    direct = direct_irradiance(s, lit.mesh, *bvh, pairs, dopt, &cache, "direct light (final mesh)");
+  std::vector<RgbD> direct = mesh_and_direct(*bvh, pairs, dopt, options, t, lit);
   if (options.direct_method == DirectMethod::exact) count_umbra_pairs(s, lit.mesh, pairs, lit.pairs);
   lit.timings.direct = t.seconds();
 
