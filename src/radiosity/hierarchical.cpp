@@ -97,11 +97,25 @@ struct Cluster;
 /// the source polygon's frame, paired with the source's radiosity slope.
 using Moment = std::array<float, 2>;
 
-struct Link {
-  const Node* source;
-  double factor;      // unoccluded factor from the receiver's centroid (factor_to)
-  float visibility;   // fraction of the shadow rays that got through
-  bool occludable = false;  // visibility came from rays (something may block)
+/// 16 bytes: there are tens of millions (19,794 box polygons: 46 M), so
+/// the flag rides in the low bit of the source's address (a Node is
+/// aligned to 8), and the factor is a float, as in the leaves' lists.
+class Link {
+ public:
+  Link(const Node* source, double factor, double visibility, bool occludable)
+      : source_(reinterpret_cast<std::uintptr_t>(source) | std::uintptr_t(occludable)),
+        factor(float(factor)),
+        visibility(float(visibility)) {}
+  const Node& source() const { return *reinterpret_cast<const Node*>(source_ & ~std::uintptr_t(1)); }
+  /// The visibility came from rays (something may block).
+  bool occludable() const { return (source_ & 1) != 0; }
+
+ private:
+  std::uintptr_t source_;
+
+ public:
+  float factor;      // unoccluded factor from the receiver's centroid (factor_to)
+  float visibility;  // fraction of the shadow rays that got through
 };
 
 /// One source element as a leaf's centroid gathers it in the sweeps, with
@@ -114,11 +128,26 @@ struct FlatLink {
 };
 
 /// The same for a source whose radiosity slope the leaf reads: it sends
-/// R F V + g . M V (sent). 16 bytes.
+/// R F V + g . M V (sent). 12 bytes: the first moment M of the factor over
+/// the source, taken about its centroid, is at most F times the source's
+/// radius r in length, so it is kept as M / (F r) in 16 bits a component
+/// (within 2e-5 of F r: a part in 50,000 of what the slope sends).
 struct SlopedLink {
+  static constexpr double kScale = 32767;
+  SlopedLink(std::uint32_t source, double factor, const Moment& m, double radius)
+      : source(source), factor(float(factor)) {
+    const double unit = factor * radius;
+    for (std::size_t k = 0; k < 2; ++k)
+      q[k] = unit > 0 ? std::int16_t(std::lround(std::clamp(double(m[k]) / unit, -1.0, 1.0) * kScale)) : 0;
+  }
+  /// The moment, given the source's radius.
+  Moment moment(double radius) const {
+    const double unit = double(factor) * radius / kScale;
+    return {float(q[0] * unit), float(q[1] * unit)};
+  }
   std::uint32_t source;
-  float factor;
-  Moment moment;  // the factor's first moment over the source, times V
+  float factor;  // unoccluded factor from the leaf's centroid, times V
+  std::array<std::int16_t, 2> q;
 };
 
 struct Node {
@@ -162,6 +191,9 @@ struct Node {
   double open() const { return std::popcount(open_cells) / 16.0; }
   std::span<const std::unique_ptr<Node>> children() const { return {kid.data(), std::size_t(kids)}; }
 };
+
+static_assert(sizeof(Link) == 16 && alignof(Node) >= 2, "a Link packs its flag into the source's address");
+static_assert(sizeof(SlopedLink) == 12);
 
 double mean(const RgbD& c) { return c.mean(); }
 
@@ -650,7 +682,7 @@ void refine(Context& c, Node& p, Node& q, PairClass cls) {
   const double error = mean(p.rho) * mean(q.reflected) * f * p.area;
   if (error > c.epsilon_power && split_larger(c, p, q, cls)) return;
   const bool may_block = occludable(c, p, q, cls);
-  p.links.push_back({&q, f, float(visibility(c, p, q, may_block)), may_block});
+  p.links.emplace_back(&q, f, visibility(c, p, q, may_block), may_block);
 }
 
 template <class F>
@@ -909,11 +941,11 @@ void flatten(const Context& c, Hierarchy& h) {
     for (const Node* n = &leaf; n; n = n->parent)
       for (const Link& l : n->links) {
         if (!(l.visibility > 0)) continue;
-        source_terms(c, leaf.centroid, c.normal(leaf), *l.source, false, n == &leaf ? l.factor : -1.0,
+        source_terms(c, leaf.centroid, c.normal(leaf), l.source(), false, n == &leaf ? double(l.factor) : -1.0,
                      [&](const Node& s, double f, const Moment& m, double) {
                        const float v = float(double(l.visibility) * open), fv = float(f * double(v));
                        if (m[0] == 0 && m[1] == 0) flat.push_back({s.id, fv});
-                       else sloped.push_back({s.id, fv, {m[0] * v, m[1] * v}});
+                       else sloped.emplace_back(s.id, fv, Moment{m[0] * v, m[1] * v}, s.radius);
                      });
       }
     leaf.flat = std::vector<FlatLink>(flat.begin(), flat.end());
@@ -952,7 +984,10 @@ void gather(const Context& c, Hierarchy& h) {
     Node& n = *h.leaves[i];
     RgbD g = gather_clusters(n, n.centroid, c.normal(n)) * n.open();
     for (const FlatLink& l : n.flat) g += h.all[l.source]->reflected * double(l.factor);
-    for (const SlopedLink& l : n.sloped) g += sent(*h.all[l.source], double(l.factor), l.moment);
+    for (const SlopedLink& l : n.sloped) {
+      const Node& s = *h.all[l.source];
+      g += sent(s, double(l.factor), l.moment(s.radius));
+    }
     n.indirect = g;
     n.next = n.rho * (n.direct + g);
   });
@@ -1208,8 +1243,8 @@ void refine_from_cluster(Context& c, Node& p, const Cluster& q) {
 /// split (the contact and plane conditions depend on the geometry alone, and
 /// held when the link was made).
 bool keeps(const Context& c, const Node& p, const Link& l) {
-  const Node& q = *l.source;
-  const double error = mean(p.rho) * mean(q.reflected) * l.factor * p.area;
+  const Node& q = l.source();
+  const double error = mean(p.rho) * mean(q.reflected) * double(l.factor) * p.area;
   return !(error > c.epsilon_power) || !(p.splittable || q.splittable);
 }
 
@@ -1237,7 +1272,7 @@ void relink(Context& c, Node& p) {
     }
     // Links hold their sources const for the gathers; the hierarchy owns
     // them, and refinement may split them.
-    refine(c, p, const_cast<Node&>(*l.source), c.pairs(l.source->polygon, p.polygon));
+    refine(c, p, const_cast<Node&>(l.source()), c.pairs(l.source().polygon, p.polygon));
   }
   if (!p.leaf())
     for (auto& k : p.children()) relink(c, *k);
@@ -1262,6 +1297,11 @@ void link(Context& c, Hierarchy& h) {
   });
   progress.done();
   h.collect();
+  // Grown by push_back, the lists held a third more than they used.
+  tbb::parallel_for(std::size_t(0), h.all.size(), [&](std::size_t i) {
+    h.all[i]->links.shrink_to_fit();
+    h.all[i]->cluster_links.shrink_to_fit();
+  });
   flatten(c, h);
   if (log_level() >= LogLevel::debug) {
     std::size_t flat = 0, sloped = 0;
@@ -1304,9 +1344,9 @@ struct Term {
 /// edge of the Cornell box's blocks through: 13 % worst 8 x 8 block against
 /// 5 %).
 void add_terms(const Context& c, const Vec3& x, const Vec3& n, const Link& l, std::vector<Term>& out) {
-  source_terms(c, x, n, *l.source, true, -1.0, [&](const Node& s, double f, const Moment& m, double d) {
+  source_terms(c, x, n, l.source(), true, -1.0, [&](const Node& s, double f, const Moment& m, double d) {
     const bool settled = d > 8 * s.radius && (l.visibility == 0 || l.visibility == 1);
-    out.push_back({&s, &l, sent(s, f, m), l.occludable && !settled});
+    out.push_back({&s, &l, sent(s, f, m), l.occludable() && !settled});
   });
 }
 
@@ -1316,6 +1356,33 @@ void add_terms(const Context& c, const Vec3& x, const Vec3& n, const Link& l, st
 /// share, so the point's value moves by at most this fraction (in practice
 /// far less: a link's rays and the point's mostly agree).
 constexpr double kReusedShare = 0.01;
+
+/// The length of the longest prefix of `weak` in its sorted order (by
+/// (value, index), ascending) whose terms' values sum to at most `limit` in
+/// every channel, with that prefix moved to the front; the rest is left in
+/// any order. Quickselect on the prefix's end (Hoare 1961, "Algorithm 65:
+/// find"): each step places a pivot with nth_element and keeps the half
+/// where the end lies, in linear expected time where a sort took 9 % of the
+/// display gather.
+std::size_t fitting_prefix(std::vector<std::pair<double, std::size_t>>& weak, std::span<const Term> terms,
+                           const RgbD& limit) {
+  auto fits = [&](const RgbD& x) { return x.r <= limit.r && x.g <= limit.g && x.b <= limit.b; };
+  std::size_t lo = 0, hi = weak.size();  // [0, lo) taken; the end lies in [lo, hi]
+  RgbD taken;
+  while (lo < hi) {
+    const std::size_t mid = lo + (hi - lo) / 2;
+    std::nth_element(weak.begin() + std::ptrdiff_t(lo), weak.begin() + std::ptrdiff_t(mid),
+                     weak.begin() + std::ptrdiff_t(hi));
+    RgbD with = taken;
+    for (std::size_t k = lo; k <= mid; ++k) with += terms[weak[k].second].value;
+    if (fits(with)) {
+      taken = with;
+      lo = mid + 1;
+    }
+    else hi = mid;
+  }
+  return lo;
+}
 
 /// Takes the rays away from the weakest terms (by their unoccluded F B at
 /// the point) while together they carry at most kReusedShare of the point's
@@ -1328,20 +1395,13 @@ void reuse_weak_visibility(std::vector<Term>& terms, const RgbD& from_clusters) 
   weak.clear();
   RgbD total = from_clusters;
   for (const Term& t : terms) total += t.value * double(t.link->visibility);
-  // A term above this in its largest channel stops the walk below wherever
-  // it comes, so only the terms under it need sorting.
+  // A term above this in its largest channel cannot be in the prefix
+  // (alone it carries more than the share).
   const double cap = kReusedShare * total.max();
   for (std::size_t i = 0; i < terms.size(); ++i)
     if (terms[i].rays && terms[i].value.max() <= cap) weak.emplace_back(terms[i].value.max(), i);
-  std::sort(weak.begin(), weak.end());
-  RgbD reused;
-  for (const auto& [e, i] : weak) {
-    reused += terms[i].value;
-    if (!(reused.r <= kReusedShare * total.r && reused.g <= kReusedShare * total.g &&
-          reused.b <= kReusedShare * total.b))
-      return;
-    terms[i].rays = false;
-  }
+  const std::size_t reused = fitting_prefix(weak, terms, total * kReusedShare);
+  for (std::size_t k = 0; k < reused; ++k) terms[weak[k].second].rays = false;
 }
 
 /// The point's shadow rays per casting term, on average, as a fraction of
