@@ -440,11 +440,12 @@ TEST(Solver, EnclosedPartsOfElementsLoseNoLight) {
   // a box's footprint hold dark, enclosed area beside lit area: spreading
   // their radiosity over both while drawing their shadow rays from both
   // lost 1.77 % of the emitted power here; with the exchanges taken between
-  // the elements' open parts, 0.50 %.
+  // the elements' open parts at 16 cells an element, 0.50 %; with 64 cells
+  // where the 16 disagree (an element astride an outline), 0.17 %.
   const LitScene lit = run_mesh_stage(room_with_enclosures(), MeshCommandOptions{});
   const double escaped = lit.solve.escaped.mean() / lit.solve.emitted.mean();
   test::ratchet_at_most("closed room with a hung lamp and boxes on the floor, escaped / emitted power", escaped,
-                        0.0050, 1.25, 0.001);
+                        0.0017, 1.25, 0.001);
   EXPECT_GT(lit.pairs.partial, 0u);
 }
 

@@ -39,9 +39,10 @@
 // straddles it spreads its lit part's light over it, and shadow rays drawn
 // from random points of the whole element find it hidden once more, so
 // every exchange lost the lit part's light in proportion to the enclosed
-// area. Each element marks the enclosed cells of a 4 x 4 subdivision, draws
-// its shadow rays from the open ones and gathers in proportion to its open
-// area (Node::open_cells).
+// area. Each element marks the enclosed cells of an 8 x 8 subdivision
+// (tested at 4 x 4 first: most elements are wholly open), draws its shadow
+// rays from the open ones and gathers in proportion to its open area
+// (Node::open_cells).
 //
 // Sources send a linear radiosity, not their mean: after every sweep each
 // element fits a slope to its leaves' R (least squares, limited so that it
@@ -150,6 +151,14 @@ struct SlopedLink {
   std::array<std::int16_t, 2> q;
 };
 
+/// The subdivisions that test for enclosure: every element first at 4 x 4
+/// (16 cells); one whose cells disagree (it straddles the edge of an
+/// enclosure) again at 8 x 8, whose 64 cells Node::open_cells records.
+constexpr int kCoarseSide = 4;
+constexpr int kCellSide = 8;
+constexpr int kCells = kCellSide * kCellSide;
+constexpr std::uint64_t kAllOpen = ~std::uint64_t(0);
+
 struct Node {
   std::array<Vec3, 3> corner;  // counter-clockwise seen from the front
   Vec3 centroid;
@@ -181,14 +190,14 @@ struct Node {
   bool splittable = false;      // above the size floor of the BF oracle
   bool on_contact = false;      // a corner on the plane of a polygon in contact with its own
   bool straddle_splittable = false;  // may split for plane crossings (the same floor for now)
-  /// Of the 16 triangles of its 4 x 4 subdivision (subcell), those whose
-  /// centroid is not enclosed (enclosed_point): light reaches the element
-  /// there only and leaves it from there only.
-  std::uint16_t open_cells = 0xffff;
+  /// Of the 64 triangles of its 8 x 8 subdivision (subcell), those whose
+  /// centroid is not enclosed (open_cells): light reaches the element there
+  /// only and leaves it from there only.
+  std::uint64_t open_cells = kAllOpen;
 
   bool leaf() const { return !split_done.load(std::memory_order_acquire); }
   /// The fraction of its area that is open.
-  double open() const { return std::popcount(open_cells) / 16.0; }
+  double open() const { return std::popcount(open_cells) / double(kCells); }
   std::span<const std::unique_ptr<Node>> children() const { return {kid.data(), std::size_t(kids)}; }
 };
 
@@ -415,25 +424,27 @@ bool enclosed_point(const Context& c, const Node& n, const Vec3& x, Rng& rng) {
   return true;
 }
 
-/// The subdivision that tests for enclosure: 4 x 4, 16 cells (Node::open_cells).
-constexpr int kCellSide = 4;
-constexpr int kCells = kCellSide * kCellSide;
-
-/// The k-th triangle of n's 4 x 4 subdivision: over the barycentric grid
-/// points (i, j) / 4, for each i, j the upward triangle, then the downward
-/// one where there is room.
-std::array<Vec3, 3> subcell(const Node& n, int k) {
+/// The k-th triangle of n's side x side subdivision: over the barycentric
+/// grid points (i, j) / side, row by row in i, for each j the upward
+/// triangle, then the downward one where there is room (row i holds
+/// 2 (side - i) - 1 of them, so 2 side i - i^2 come before it).
+std::array<Vec3, 3> subcell(const Node& n, int k, int side = kCellSide) {
   auto at = [&](int i, int j) {
-    const double a = double(i) / kCellSide, b = double(j) / kCellSide;
+    const double a = double(i) / side, b = double(j) / side;
     return n.corner[0] * (1 - a - b) + n.corner[1] * a + n.corner[2] * b;
   };
-  int index = 0;
-  for (int i = 0; i < kCellSide; ++i)
-    for (int j = 0; i + j < kCellSide; ++j) {
-      if (index++ == k) return {at(i, j), at(i + 1, j), at(i, j + 1)};
-      if (i + j < kCellSide - 1 && index++ == k) return {at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)};
-    }
-  return n.corner;
+  int i = 0;
+  while (i + 1 < side && 2 * side * (i + 1) - (i + 1) * (i + 1) <= k) ++i;
+  const int offset = k - (2 * side * i - i * i), j = offset / 2;
+  if (offset % 2 == 0) return {at(i, j), at(i + 1, j), at(i, j + 1)};
+  return {at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)};
+}
+
+/// Whether the centroid of the k-th cell of n's side x side subdivision is
+/// open (enclosed_point).
+bool open_cell(const Context& c, const Node& n, int k, int side, Rng& rng) {
+  const auto t = subcell(n, k, side);
+  return !enclosed_point(c, n, (t[0] + t[1] + t[2]) / 3.0, rng);
 }
 
 /// The cells of n whose centroid is not enclosed. An element that straddles
@@ -441,15 +452,20 @@ std::array<Vec3, 3> subcell(const Node& n, int k) {
 /// lit area; with its radiosity spread over both and its shadow rays drawn
 /// from both, each exchange counted the enclosed part once as hidden and
 /// once in the mean, and the lit part's light was lost: rooms of 300 and
-/// 1,000 box polygons let 4.3 and 4.4 % of the emitted power escape.
-std::uint16_t open_cells(const Context& c, const Node& n) {
-  if (!c.occludable[std::size_t(n.polygon)]) return 0xffff;
+/// 1,000 box polygons let 4.3 and 4.4 % of the emitted power escape. With
+/// 16 cells they still let 1.7 and 2.6 % (300 and 3,001 box polygons) go
+/// through the cells astride a footprint's edge, counted wholly open or
+/// wholly enclosed; with 64 there, 1.1 and 1.0 %.
+std::uint64_t open_cells(const Context& c, const Node& n) {
+  if (!c.occludable[std::size_t(n.polygon)]) return kAllOpen;
   Rng rng(hash_ids(n.key, 0x0be9));
-  std::uint16_t mask = 0;
-  for (int k = 0; k < kCells; ++k) {
-    const auto t = subcell(n, k);
-    if (!enclosed_point(c, n, (t[0] + t[1] + t[2]) / 3.0, rng)) mask = std::uint16_t(mask | (1u << k));
-  }
+  int open = 0;
+  for (int k = 0; k < kCoarseSide * kCoarseSide; ++k) open += open_cell(c, n, k, kCoarseSide, rng);
+  if (open == kCoarseSide * kCoarseSide) return kAllOpen;
+  if (open == 0) return 0;
+  std::uint64_t mask = 0;
+  for (int k = 0; k < kCells; ++k)
+    if (open_cell(c, n, k, kCellSide, rng)) mask |= std::uint64_t(1) << k;
   return mask;
 }
 
@@ -554,13 +570,12 @@ Vec3 random_point(const std::array<Vec3, 3>& t, Rng& rng) {
 /// F V R needs when R, the mean, stands for the open part's R times open.
 /// An element with no open cell gives its centroid (its light is zero).
 Vec3 random_point(const Node& n, Rng& rng) {
-  if (n.open_cells == 0xffff) return random_point(n.corner, rng);
+  if (n.open_cells == kAllOpen) return random_point(n.corner, rng);
   const int count = std::popcount(n.open_cells);
   if (count == 0) return n.centroid;
-  int pick = std::min(count - 1, int(rng.uniform() * count));
-  for (int k = 0; k < kCells; ++k)
-    if ((n.open_cells >> k & 1u) && pick-- == 0) return random_point(subcell(n, k), rng);
-  return n.centroid;
+  std::uint64_t bits = n.open_cells;
+  for (int pick = std::min(count - 1, int(rng.uniform() * count)); pick > 0; --pick) bits &= bits - 1;
+  return random_point(subcell(n, std::countr_zero(bits)), rng);
 }
 
 /// Beyond this many of a source's radii its factor is Radon's degree-5 rule
