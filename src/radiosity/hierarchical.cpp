@@ -1357,8 +1357,11 @@ struct Term {
 /// visibility; nearer, or where the link is partly blocked, the point casts
 /// rays of its own (reusing the link's value at every distance lets a shadow
 /// edge of the Cornell box's blocks through: 13 % worst 8 x 8 block against
-/// 5 %).
+/// 5 %). A link whose rays were all blocked sends nothing to a point for
+/// which its source is far: its factors are not even taken.
 void add_terms(const Context& c, const Vec3& x, const Vec3& n, const Link& l, std::vector<Term>& out) {
+  const Node& source = l.source();
+  if (l.visibility == 0 && distance(x, source.centroid) > 8 * source.radius) return;
   source_terms(c, x, n, l.source(), true, -1.0, [&](const Node& s, double f, const Moment& m, double d) {
     const bool settled = d > 8 * s.radius && (l.visibility == 0 || l.visibility == 1);
     out.push_back({&s, &l, sent(s, f, m), l.occludable() && !settled});
