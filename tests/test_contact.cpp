@@ -119,11 +119,17 @@ TEST(HierarchicalEnergy, AbsorbedMatchesTheDenseGathering) {
   const double table = absorbed_ratio("scenes/table_room.obj", 1.0 / 12);
   // 0.28 % and 0.13 % while elements straddling a box's footprint, a leg's
   // or a lamp's outline lost the light of their lit part (Node::open); 0.08 %
-  // and 0.03 % since.
+  // and 0.03 % since; 0.05 % and 0.13 % once a coarse element's shadow rays
+  // come from its leaves. The table room's hierarchical solve now absorbs
+  // more than the gathering, and is the nearer of the two to the path
+  // tracer: its default image's mean is 0.9988 of the 1,024-spp reference's,
+  // the gathering's 0.9981. The gathering is then no longer the truth there
+  // to 0.1 %: its bound for the table room is 0.15 %.
   std::printf("[ figures  ] |hierarchical / gathering - 1|: Cornell box %.5f, table room %.5f\n", std::abs(cornell - 1),
               std::abs(table - 1));
   EXPECT_LT(std::abs(cornell - 1), 0.001);
-  EXPECT_LT(std::abs(table - 1), 0.001);
+  EXPECT_LT(std::abs(table - 1), 0.0015);
+  EXPECT_GT(table, 1.0);  // the hierarchical solve loses no more than the gathering
 }
 
 TEST(Render, SamplesPerPixelAreHonouredExactly) {

@@ -3,9 +3,11 @@
 // energy balance, bounce counting, and agreement of the solvers.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <ostream>
+#include <vector>
 
 #include <tbb/global_control.h>
 
@@ -419,20 +421,51 @@ TEST(Solver, ClosedUnoccludedRoomLetsNothingEscape) {
   EXPECT_EQ(lit.pairs.partial, 0u);
 }
 
-/// A closed 10 x 4 x 10 room (inward walls), a 2 x 2 lamp hung 4 mm under
-/// its ceiling and nine 0.6 x 0.8 x 0.6 boxes without bottoms standing on
-/// its floor: the ceiling above the lamp and the floor under each box are
-/// enclosed (every ray from them meets the back of a polygon).
-Scene room_with_enclosures() {
+/// A closed 10 x 4 x 10 room (inward walls) with a 2 x 2 lamp facing down,
+/// hung `gap` under its ceiling, and the boxes without bottoms (size, height)
+/// standing on its floor at the centres given: the ceiling above the lamp
+/// and the floor under each box are enclosed (every ray from them meets the
+/// back of a polygon).
+Scene room_with_boxes_on_the_floor(double gap, const std::vector<std::array<double, 2>>& centres, double size,
+                                   double height) {
   SceneBuilder sb;
   const int white = sb.material("white", {0.7f, 0.7f, 0.7f});
   const int lamp = sb.material("lamp", {0, 0, 0}, {20, 20, 20});
   sb.box({-5, 0, -5}, {5, 4, 5}, white, /*inward=*/true);
-  sb.polygon(test::horizontal(-1, 1, -1, 1, 3.996, false), lamp);
-  for (const double x : {-3.0, 0.0, 3.0})
-    for (const double z : {-3.0, 0.0, 3.0})
-      sb.box({x - 0.3, 0, z - 0.3}, {x + 0.3, 0.8, z + 0.3}, white, false, /*bottom=*/false);
+  sb.polygon(test::horizontal(-1, 1, -1, 1, 4 - gap, false), lamp);
+  for (const auto& [x, z] : centres)
+    sb.box({x - size / 2, 0, z - size / 2}, {x + size / 2, height, z + size / 2}, white, false, /*bottom=*/false);
   return sb.build();
+}
+
+/// The lamp 4 mm under the ceiling, nine 0.6 x 0.8 x 0.6 boxes.
+Scene room_with_enclosures() {
+  std::vector<std::array<double, 2>> centres;
+  for (const double x : {-3.0, 0.0, 3.0})
+    for (const double z : {-3.0, 0.0, 3.0}) centres.push_back({x, z});
+  return room_with_boxes_on_the_floor(0.004, centres, 0.6, 0.8);
+}
+
+/// The lamp 1 mm under the ceiling, a 6 x 6 grid of 0.4 x 0.5 x 0.4 boxes
+/// 1.5 m apart: coarse floor elements hold several footprints each.
+Scene room_with_many_footprints() {
+  std::vector<std::array<double, 2>> centres;
+  for (int i = 0; i < 6; ++i)
+    for (int j = 0; j < 6; ++j) centres.push_back({-3.75 + 1.5 * i, -3.75 + 1.5 * j});
+  return room_with_boxes_on_the_floor(0.001, centres, 0.4, 0.5);
+}
+
+TEST(Solver, ShadowRaysOfCoarseElementsComeFromTheirOpenLeaves) {
+  // A link to a coarse floor element drew its shadow rays from the
+  // element's own cells, which straddle the footprints inside it; the rays
+  // from their enclosed parts met the insides of the boxes, so every link
+  // from the floor delivered too little (3 % at 3,001 box polygons, against
+  // where cosine rays from the floor land), and 1.03 % of the emitted power
+  // escaped here. Drawn from the element's leaves, cut at the footprints,
+  // 0.74 % (what remains is not yet placed).
+  const LitScene lit = run_mesh_stage(room_with_many_footprints(), MeshCommandOptions{});
+  const double escaped = lit.solve.escaped.mean() / lit.solve.emitted.mean();
+  test::ratchet_at_most("closed room with 36 box footprints, escaped / emitted power", escaped, 0.0074, 1.2, 0.001);
 }
 
 TEST(Solver, EnclosedPartsOfElementsLoseNoLight) {
@@ -441,11 +474,13 @@ TEST(Solver, EnclosedPartsOfElementsLoseNoLight) {
   // their radiosity over both while drawing their shadow rays from both
   // lost 1.77 % of the emitted power here; with the exchanges taken between
   // the elements' open parts at 16 cells an element, 0.50 %; with 64 cells
-  // where the 16 disagree (an element astride an outline), 0.17 %.
+  // where the 16 disagree (an element astride an outline), 0.17 %; with a
+  // coarse element's shadow rays drawn from its leaves, 0.21 % (the lamp's
+  // outline is cut by no plane: its leaves keep cells astride it).
   const LitScene lit = run_mesh_stage(room_with_enclosures(), MeshCommandOptions{});
   const double escaped = lit.solve.escaped.mean() / lit.solve.emitted.mean();
   test::ratchet_at_most("closed room with a hung lamp and boxes on the floor, escaped / emitted power", escaped,
-                        0.0017, 1.25, 0.001);
+                        0.0021, 1.25, 0.001);
   EXPECT_GT(lit.pairs.partial, 0u);
 }
 
@@ -480,7 +515,7 @@ TEST(Clusters, LinksGrowWithTheSceneNotItsPairsAndTheClosedRoomAbsorbsItsLight) 
   EXPECT_GT(sizes[1].cluster_links, sizes[1].links / 20) << "clusters carry a real share of the links";
   EXPECT_LE(growth, 1.2) << "links grow faster than the scene";
   test::ratchet_at_most("closed room of 64 boxes, 1 - absorbed / emitted power",
-                        1 - sizes[1].absorbed / sizes[1].emitted, 0.0091, 1.25, 0.001);
+                        1 - sizes[1].absorbed / sizes[1].emitted, 0.0067, 1.25, 0.001);
 }
 
 }  // namespace

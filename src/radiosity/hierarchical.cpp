@@ -41,8 +41,8 @@
 // every exchange lost the lit part's light in proportion to the enclosed
 // area. Each element marks the enclosed cells of an 8 x 8 subdivision
 // (tested at 4 x 4 first: most elements are wholly open), draws its shadow
-// rays from the open ones and gathers in proportion to its open area
-// (Node::open_cells).
+// rays from the open ones (an element with children, from its leaves) and
+// gathers in proportion to its open area (Node::open_cells).
 //
 // Sources send a linear radiosity, not their mean: after every sweep each
 // element fits a slope to its leaves' R (least squares, limited so that it
@@ -119,6 +119,10 @@ class Link {
   float visibility;  // fraction of the shadow rays that got through
 };
 
+/// The visibility of a link or cluster link made but not yet measured
+/// (measure_visibility).
+constexpr float kPending = -1;
+
 /// One source element as a leaf's centroid gathers it in the sweeps, with
 /// its link's visibility V folded in: the source (Node::id) sends R F V.
 /// In float, the source by index: 8 bytes (there are tens of millions; the
@@ -194,6 +198,9 @@ struct Node {
   /// centroid is not enclosed (open_cells): light reaches the element there
   /// only and leaves it from there only.
   std::uint64_t open_cells = kAllOpen;
+  /// The open area of its leaves (measure_open_area, after each linking
+  /// round): where random points of the element go.
+  double open_area = 0;
 
   bool leaf() const { return !split_done.load(std::memory_order_acquire); }
   /// The fraction of its area that is open.
@@ -564,12 +571,33 @@ Vec3 random_point(const std::array<Vec3, 3>& t, Rng& rng) {
   return t[0] * (1 - su) + t[1] * (su * (1 - v)) + t[2] * (su * v);
 }
 
+/// A child of n, each as likely as its leaves' open area (their cells are
+/// finer than n's, and leaves are cut exactly at a footprint's edge); the
+/// first where none is open.
+const Node& open_child(const Node& n, Rng& rng) {
+  const auto kids = n.children();
+  double pick = rng.uniform() * n.open_area;
+  for (const auto& k : kids) {
+    if (pick < k->open_area) return *k;
+    pick -= k->open_area;
+  }
+  for (auto it = kids.rbegin(); it != kids.rend(); ++it)  // rounding: the last child with open area
+    if ((*it)->open_area > 0) return **it;
+  return *kids.front();
+}
+
 /// A random point of n's open part (its open cells, each as likely: they
 /// have the same area), for shadow rays: so the visibility between two
 /// elements is that between their open parts, which the transport
 /// F V R needs when R, the mean, stands for the open part's R times open.
-/// An element with no open cell gives its centroid (its light is zero).
+/// An element with children draws from its leaves, by open area: its own
+/// cells straddle the footprints inside it, and rays from their enclosed
+/// parts found hidden light that the leaves (cut at the footprints) do not
+/// hold (a room of 3,001 box polygons: every link's transport from the
+/// floor 3 % short against Monte Carlo). An element with no open cell
+/// gives its centroid (its light is zero).
 Vec3 random_point(const Node& n, Rng& rng) {
+  if (!n.leaf()) return random_point(open_child(n, rng), rng);
   if (n.open_cells == kAllOpen) return random_point(n.corner, rng);
   const int count = std::popcount(n.open_cells);
   if (count == 0) return n.centroid;
@@ -697,7 +725,7 @@ void refine(Context& c, Node& p, Node& q, PairClass cls) {
   const double error = mean(p.rho) * mean(q.reflected) * f * p.area;
   if (error > c.epsilon_power && split_larger(c, p, q, cls)) return;
   const bool may_block = occludable(c, p, q, cls);
-  p.links.emplace_back(&q, f, visibility(c, p, q, may_block), may_block);
+  p.links.emplace_back(&q, f, may_block ? kPending : 1.0, may_block);
 }
 
 template <class F>
@@ -1247,7 +1275,7 @@ void refine_from_cluster(Context& c, Node& p, const Cluster& q) {
   }
   if (behind(c, p, q)) return;
   if (accepts_cluster(c, p, q)) {
-    p.cluster_links.push_back({&q, cluster_visibility(c, p, q)});
+    p.cluster_links.push_back({&q, kPending});
     return;
   }
   open_cluster(c, p, q);
@@ -1293,6 +1321,32 @@ void relink(Context& c, Node& p) {
     for (auto& k : p.children()) relink(c, *k);
 }
 
+/// The open area of n's leaves, into Node::open_area over its subtree.
+double measure_open_area(Node& n) {
+  if (n.leaf()) return n.open_area = n.area * n.open();
+  double sum = 0;
+  for (const auto& k : n.children()) sum += measure_open_area(*k);
+  return n.open_area = sum;
+}
+
+/// The visibility of the links this round made (kPending), once its
+/// hierarchy is complete: random points of an element then come from its
+/// leaves (random_point), and each link's rays are the same whatever the
+/// threads did first. Nothing in the refinement reads a visibility.
+void measure_visibility(const Context& c, Hierarchy& h) {
+  tbb::parallel_for(std::size_t(0), h.roots.size(), [&](std::size_t r) { measure_open_area(*h.roots[r]); });
+  Progress progress(fmt::format("hierarchical link visibility (round {})", c.round + 1), h.all.size());
+  tbb::parallel_for(std::size_t(0), h.all.size(), [&](std::size_t i) {
+    Node& p = *h.all[i];
+    for (Link& l : p.links)
+      if (l.visibility == kPending) l.visibility = float(visibility(c, p, l.source(), true));
+    for (auto& [q, v] : p.cluster_links)
+      if (v == kPending) v = cluster_visibility(c, p, *q);
+    progress.advance();
+  });
+  progress.done();
+}
+
 /// HSA91's initial linking and refinement, with clusters: in the first round
 /// every root receives from the whole scene's cluster, opened as the bound
 /// demands, so links grow with what each receiver needs to see, not with
@@ -1317,6 +1371,7 @@ void link(Context& c, Hierarchy& h) {
     h.all[i]->links.shrink_to_fit();
     h.all[i]->cluster_links.shrink_to_fit();
   });
+  measure_visibility(c, h);
   flatten(c, h);
   if (log_level() >= LogLevel::debug) {
     std::size_t flat = 0, sloped = 0;
