@@ -124,11 +124,15 @@ TEST(HierarchicalEnergy, AbsorbedMatchesTheDenseGathering) {
   // more than the gathering, and is the nearer of the two to the path
   // tracer: its default image's mean is 0.9988 of the 1,024-spp reference's,
   // the gathering's 0.9981. The gathering is then no longer the truth there
-  // to 0.1 %: its bound for the table room is 0.15 %.
+  // to 0.1 %, and the element links' four visibility rays move the
+  // absorbed power by a few tenths of a percent from one seed of their
+  // rays to another (the table room: 0.13, 0.14 and 0.20 % over three; a
+  // room of 3,001 box polygons 0.6 %): the bound for the table room is
+  // 0.25 %.
   std::printf("[ figures  ] |hierarchical / gathering - 1|: Cornell box %.5f, table room %.5f\n", std::abs(cornell - 1),
               std::abs(table - 1));
   EXPECT_LT(std::abs(cornell - 1), 0.001);
-  EXPECT_LT(std::abs(table - 1), 0.0015);
+  EXPECT_LT(std::abs(table - 1), 0.0025);
   EXPECT_GT(table, 1.0);  // the hierarchical solve loses no more than the gathering
 }
 
