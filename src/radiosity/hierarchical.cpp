@@ -104,24 +104,23 @@ using Moment = std::array<float, 2>;
 class Link {
  public:
   Link(const Node* source, double factor, double visibility, bool occludable)
-      : source_(reinterpret_cast<std::uintptr_t>(source) | std::uintptr_t(occludable)),
-        factor(float(factor)),
-        visibility(float(visibility)) {}
+      : factor(float(factor)),
+        visibility(float(visibility)),
+        source_(reinterpret_cast<std::uintptr_t>(source) | std::uintptr_t(occludable)) {}
   const Node& source() const { return *reinterpret_cast<const Node*>(source_ & ~std::uintptr_t(1)); }
   /// The visibility came from rays (something may block).
   bool occludable() const { return (source_ & 1) != 0; }
 
- private:
-  std::uintptr_t source_;
-
- public:
   float factor;      // unoccluded factor from the receiver's centroid (factor_to)
   float visibility;  // fraction of the shadow rays that got through
+
+ private:
+  std::uintptr_t source_;
 };
 
 /// The visibility of a link or cluster link made but not yet measured
 /// (measure_visibility).
-constexpr float kPending = -1;
+constexpr double kPending = -1;
 
 /// One source element as a leaf's centroid gathers it in the sweeps, with
 /// its link's visibility V folded in: the source (Node::id) sends R F V.
@@ -628,10 +627,8 @@ bool occludable(const Context& c, const Node& p, const Node& q, PairClass cls) {
 }
 
 /// Kernel-weighted fraction of rays between random points of p and q that
-/// get through (seeded by the pair: the same whenever it is asked); 1 where
-/// nothing may block.
-double visibility(const Context& c, const Node& p, const Node& q, bool may_block) {
-  if (!may_block) return 1.0;
+/// get through (seeded by the pair: the same whenever it is asked).
+double visibility(const Context& c, const Node& p, const Node& q) {
   Rng rng(hash_ids(p.key, q.key, 0x715));
   return weighted_visibility(
       c.vis, [&](Rng& r) { return random_point(p, r); }, c.normal(p), [&](Rng& r) { return random_point(q, r); },
@@ -1339,7 +1336,7 @@ void measure_visibility(const Context& c, Hierarchy& h) {
   tbb::parallel_for(std::size_t(0), h.all.size(), [&](std::size_t i) {
     Node& p = *h.all[i];
     for (Link& l : p.links)
-      if (l.visibility == kPending) l.visibility = float(visibility(c, p, l.source(), true));
+      if (double(l.visibility) == kPending) l.visibility = float(visibility(c, p, l.source()));
     for (auto& [q, v] : p.cluster_links)
       if (v == kPending) v = cluster_visibility(c, p, *q);
     progress.advance();
