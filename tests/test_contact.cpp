@@ -95,10 +95,61 @@ TEST(ContactLight, FootStripsOfABoxMatchThePathTracer) {
   }
   // Measured 0.104 (the shadowed sides, too bright) once contacts were cut,
   // graded and refined (without that the shadowed sides' feet were 28 %
-  // dark); 0.048 once pairs across a contact line refine by their factor.
-  // What remains: the vertices on the line take the mean of the partner's
-  // nearest element, brighter than its limit there.
-  test::ratchet_at_most("worst foot strip, relative to the path tracer", worst, 0.048, 1.2, 0.02);
+  // dark); 0.048 once pairs across a contact line refine by their factor;
+  // 0.054 (side 5 at -5.4 %, was +4.8 %) once leaves send their direct
+  // light's slope. What remains is two errors that cancelled: the vertices
+  // on the line take the mean of the partner's nearest leaf, brighter than
+  // its limit there (side 4's 2x), and the linear elements from the line
+  // to the first grading row (5.6 % of the height) under-run the concave
+  // profile above it by 13-25 %.
+  test::ratchet_at_most("worst foot strip, relative to the path tracer", worst, 0.054, 1.15, 0.02);
+}
+
+/// The worst departure of a row's mean from the reference's, over the rows
+/// of the middle three quarters of the image's width.
+double worst_row(const Image& img, const Image& ref) {
+  double worst = 0;
+  for (int y = 0; y < ref.height; ++y) {
+    double a = 0, b = 0;
+    for (int x = ref.width / 8; x < ref.width - ref.width / 8; ++x) {
+      a += double(img.at(x, y).sum());
+      b += double(ref.at(x, y).sum());
+    }
+    worst = std::max(worst, std::abs(a / b - 1));
+  }
+  return worst;
+}
+
+TEST(ContactLight, TheCornellShortBlocksFootAgainstThePathTracer) {
+  // Close up on the foot of the short block's front face, which faces away
+  // from the light: the face above, the floor (in the block's shadow) below,
+  // the contact line across the middle, lit by indirect light alone. At
+  // this scale (a pixel is about 1.3 mm) the band along the line is a few
+  // rows: rows average 112 pixels, so the 1,024-spp reference's noise is
+  // about 1 % a row.
+  const std::string path = test::source_path("scenes/cornell_box.obj");
+  const Scene scene = load_obj(path);
+  CameraSpec spec;
+  spec.eye = {210, 70, -150};
+  spec.look_at = {210, 15, 89};
+  spec.fov_y_deg = 14;
+  spec.width = 128;
+  spec.height = 64;
+  const auto bvh = build_scene_visibility(scene);
+  PathTracerOptions pt;
+  pt.spp = 1024;
+  const Image ref = path_trace(scene, *bvh, PinholeCamera(spec, spec.width, spec.height), pt);
+  const LitScene lit = run_mesh_stage(path, MeshCommandOptions{});
+  const Image img = render_lit_mesh(lit.mesh, spec, 16);
+  const double row = worst_row(img, ref);
+  const BlockError block = worst_block_error(img, ref, 8);
+  std::printf("[ contact  ] Cornell short block's foot: worst row %.4f, worst 8 x 8 block %.4f at (%d, %d)\n", row,
+              block.relative, block.x, block.y);
+  // Measured 0.224 and 0.342 until leaves' light took its direct slope,
+  // 0.214 and 0.326 since: the rows along the line are 14-21 % too bright.
+  test::ratchet_at_most("Cornell short block's foot, worst row against the path tracer", row, 0.214, 1.1, 0.05);
+  test::ratchet_at_most("Cornell short block's foot, worst 8 x 8 block against the path tracer", block.relative, 0.326,
+                        1.1, 0.05);
 }
 
 /// Absorbed power of the default hierarchical solve against the dense

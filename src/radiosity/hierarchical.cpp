@@ -174,7 +174,8 @@ struct Node {
   bool bisected = true;   // made by bisecting its parent (else by a contact plane's cut)
   RgbD reflected;         // R = B - E, the mean over the element
   /// Per channel, the gradient of the least-squares linear fit of the
-  /// leaves' R over the element, in its polygon's frame (zero at leaves).
+  /// leaves' R over the element, in its polygon's frame; at a leaf, its direct
+  /// light's (direct_slope).
   std::array<Vec2, 3> slope{};
   RgbD indirect;          // H from the links (last sweep; the mean, above the leaves)
   RgbD next;              // Jacobi scratch
@@ -475,6 +476,8 @@ std::uint64_t open_cells(const Context& c, const Node& n) {
   return mask;
 }
 
+std::array<Vec2, 3> direct_slope(const Context& c, const Node& n);
+
 void init_node(Context& c, Node& n) {
   n.centroid = (n.corner[0] + n.corner[1] + n.corner[2]) / 3.0;
   n.area = 0.5 * length(cross(n.corner[1] - n.corner[0], n.corner[2] - n.corner[0]));
@@ -491,6 +494,7 @@ void init_node(Context& c, Node& n) {
   const RgbD inherited = n.parent ? n.parent->indirect : RgbD{};
   n.indirect = inherited;
   n.reflected = n.rho * (n.direct + inherited);
+  n.slope = direct_slope(c, n);
   c.nodes.fetch_add(1, std::memory_order_relaxed);
 }
 
@@ -776,39 +780,92 @@ struct Hierarchy {
 
 Vec2 in_frame(const Frame& f, const Vec3& d) { return {dot(d, f.u), dot(d, f.v)}; }
 
+/// n's second moment of area about its centroid in its polygon's frame (A /
+/// 12 times the sum of d d^T over the corners' offsets d, which it returns
+/// in `d`), as (xx, xy, yy).
+std::array<double, 3> second_moment(const Frame& frame, const Node& n, std::array<Vec2, 3>& d) {
+  std::array<double, 3> i{};
+  for (std::size_t k = 0; k < 3; ++k) {
+    d[k] = in_frame(frame, n.corner[k] - n.centroid);
+    i[0] += d[k].x * d[k].x * n.area / 12, i[1] += d[k].x * d[k].y * n.area / 12, i[2] += d[k].y * d[k].y * n.area / 12;
+  }
+  return i;
+}
+
+/// Per channel, g limited so that the linear R (mean r) stays non-negative
+/// at the corners' offsets d (Barth & Jespersen 1989's limiter): a source
+/// never sends negative light.
+std::array<Vec2, 3> limited(const std::array<Vec2, 3>& g, const RgbD& r, const std::array<Vec2, 3>& d) {
+  std::array<Vec2, 3> out{};
+  for (std::size_t ch = 0; ch < 3; ++ch) {
+    const double low = std::min({dot(g[ch], d[0]), dot(g[ch], d[1]), dot(g[ch], d[2])});
+    const double mean = r[int(ch)];
+    out[ch] = mean + low >= 0 ? g[ch] : (mean > 0 ? g[ch] * (mean / -low) : Vec2{});
+  }
+  return out;
+}
+
+/// A leaf's slope: that of its direct light's R, the linear fit through the
+/// direct field at the three points of the quadrature rule (halfway from
+/// the centroid to each corner; exact where the light is linear over the
+/// leaf), limited on the direct R alone, so that the indirect light (a
+/// constant over the leaf, never negative) keeps it valid. Along a contact
+/// line the light rises steeply across the first leaves of the floor, and a
+/// point on the line sees the floor's value there, not the leaf's mean (the
+/// foot of a face beside a box's shadow 5 % too bright). A leaf with
+/// enclosed cells has none: its mean stands for its open part's.
+std::array<Vec2, 3> direct_slope(const Context& c, const Node& n) {
+  if (n.open_cells != kAllOpen) return {};
+  const Frame& frame = c.frames[std::size_t(n.polygon)];
+  std::array<Vec2, 3> d, at;
+  std::array<RgbD, 3> h;
+  for (std::size_t k = 0; k < 3; ++k) {
+    at[k] = in_frame(frame, n.corner[k] - n.centroid) * 0.5;
+    h[k] = c.direct.at(n.polygon, n.centroid + (n.corner[k] - n.centroid) * 0.5);
+  }
+  const Vec2 a = at[1] - at[0], b = at[2] - at[0];
+  const double det = a.x * b.y - a.y * b.x;
+  if (!(std::abs(det) > 1e-6 * (dot(a, a) + dot(b, b)))) return {};  // thinner than about 1 : 10^6
+  std::array<Vec2, 3> g;
+  for (std::size_t ch = 0; ch < 3; ++ch) {
+    const int k = int(ch);
+    const double da = h[1][k] - h[0][k], db = h[2][k] - h[0][k];
+    g[ch] = Vec2{(da * b.y - db * a.y) / det, (db * a.x - da * b.x) / det} * n.rho[k];
+  }
+  second_moment(frame, n, d);
+  return limited(g, n.rho * n.direct, d);
+}
+
 /// Fits n's slopes (and its descendants') to the leaves' R and returns the
 /// first moment of R over n about its centroid, per channel: the children's
-/// moments plus R_k A_k (c_k - c_n), exact for piecewise-constant leaves.
-/// The fit solves I g = m, I the element's second moment of area, whose
-/// determinant must be above 1e-12 of its trace squared (a triangle thinner
-/// than about 1 : 10^6 has no slope: the inverse would amplify rounding).
-/// The slope is then limited so that the linear R stays non-negative at the
-/// corners (Barth & Jespersen 1989's limiter): a source never sends
-/// negative light.
+/// moments plus R_k A_k (c_k - c_n), exact for the leaves' linear R (a
+/// leaf's moment is I g, I its second moment of area, g its direct_slope).
+/// The fit solves I g = m, whose determinant must be above 1e-12 of I's
+/// trace squared (a triangle thinner than about 1 : 10^6 has no slope: the
+/// inverse would amplify rounding), and is limited.
 std::array<Vec2, 3> fit_slope(const Context& c, Node& n) {
-  std::array<Vec2, 3> m{};
-  n.slope = {};
-  if (n.leaf()) return m;
+  std::array<Vec2, 3> m{}, d;
   const Frame& frame = c.frames[std::size_t(n.polygon)];
+  const auto [ixx, ixy, iyy] = second_moment(frame, n, d);
+  if (n.leaf()) {
+    for (std::size_t ch = 0; ch < 3; ++ch) {
+      const Vec2 g = n.slope[ch];
+      m[ch] = Vec2{ixx * g.x + ixy * g.y, ixy * g.x + iyy * g.y};
+    }
+    return m;
+  }
+  n.slope = {};
   for (auto& k : n.children()) {
     const std::array<Vec2, 3> mk = fit_slope(c, *k);
-    const Vec2 d = in_frame(frame, k->centroid - n.centroid);
-    for (std::size_t ch = 0; ch < 3; ++ch) m[ch] = m[ch] + mk[ch] + d * (k->reflected[int(ch)] * k->area);
-  }
-  std::array<Vec2, 3> d;
-  double ixx = 0, ixy = 0, iyy = 0;  // the triangle's: A / 12 sum of d d^T
-  for (std::size_t i = 0; i < 3; ++i) {
-    d[i] = in_frame(frame, n.corner[i] - n.centroid);
-    ixx += d[i].x * d[i].x * n.area / 12, ixy += d[i].x * d[i].y * n.area / 12, iyy += d[i].y * d[i].y * n.area / 12;
+    const Vec2 dk = in_frame(frame, k->centroid - n.centroid);
+    for (std::size_t ch = 0; ch < 3; ++ch) m[ch] = m[ch] + mk[ch] + dk * (k->reflected[int(ch)] * k->area);
   }
   const double det = ixx * iyy - ixy * ixy;
   if (!(det > 1e-12 * (ixx + iyy) * (ixx + iyy))) return m;
-  for (std::size_t ch = 0; ch < 3; ++ch) {
-    const Vec2 g{(iyy * m[ch].x - ixy * m[ch].y) / det, (ixx * m[ch].y - ixy * m[ch].x) / det};
-    const double r = n.reflected[int(ch)];
-    const double low = std::min({dot(g, d[0]), dot(g, d[1]), dot(g, d[2])});
-    n.slope[ch] = r + low >= 0 ? g : (r > 0 ? g * (r / -low) : Vec2{});
-  }
+  std::array<Vec2, 3> g;
+  for (std::size_t ch = 0; ch < 3; ++ch)
+    g[ch] = Vec2{(iyy * m[ch].x - ixy * m[ch].y) / det, (ixx * m[ch].y - ixy * m[ch].x) / det};
+  n.slope = limited(g, n.reflected, d);
   return m;
 }
 
@@ -936,13 +993,14 @@ void source_terms(const Context& c, const Vec3& x, const Vec3& n, const Node& so
   }
   const Vec3& m = c.normal(source);
   const bool far = d > 4 * source.radius;
-  // A source's slope is zero at a leaf; beyond 8 radii its moment is
-  // below an eighth of the slope's own variation and moves nothing (an
-  // empty closed room closes to the same 0.13 % with moments at every
-  // distance); and once the radiosities are final (the display) a slope
-  // below 1e-3 of the mean across the radius is skipped: the moment would
-  // move the term by less.
-  const bool sloped = d < 8 * source.radius && !source.leaf() && (!display || has_slope(source));
+  // Beyond 8 radii a source's moment is below an eighth of the slope's own
+  // variation and moves nothing (an empty closed room closes to the same
+  // 0.13 % with moments at every distance). A leaf's slope (its direct
+  // light's, direct_slope) is fixed, so a leaf whose slope is below 1e-3 of
+  // its mean across the radius is skipped, as is any such source once the
+  // radiosities are final (the display): the moment would move the term by
+  // less.
+  const bool sloped = d < 8 * source.radius && ((!display && !source.leaf()) || has_slope(source));
   const FactorMoment fm = sloped ? triangle_factor_moment(x, n, source.corner, m) : FactorMoment{};
   double f = 0;
   if (known >= 0) f = known;
