@@ -9,6 +9,7 @@
 
 #include <tbb/parallel_for.h>
 
+#include "geometry/box_tree.h"
 #include "geometry/polygon.h"
 #include "meshing/arrangement.h"
 #include "meshing/polygon_mesher.h"
@@ -143,10 +144,70 @@ void arrange_all(const Scene& scene, DiscontinuityBoundaries& out) {
   }
 }
 
+/// Whether some vertex of p lies in front of q's plane by more than tol.
+bool reaches_in_front(const ScenePolygon& p, const ScenePolygon& q, double tol) {
+  return std::any_of(p.vertices.begin(), p.vertices.end(), [&](const Vec3& v) { return q.plane.signed_distance(v) > tol; });
+}
+
+/// The edges of q lying in p's plane (within tol), when q stands in front of
+/// p (no vertex behind it) and p reaches in front of q: a concave junction,
+/// where each polygon sees the other's light from beside the line (a box's
+/// side on a floor, a room's wall under its ceiling).
+std::vector<std::array<Vec3, 2>> junction_edges(const ScenePolygon& p, const ScenePolygon& q, double tol) {
+  std::vector<std::array<Vec3, 2>> out;
+  const bool in_front = std::all_of(q.vertices.begin(), q.vertices.end(),
+                                    [&](const Vec3& v) { return p.plane.signed_distance(v) >= -tol; });
+  if (!in_front || !reaches_in_front(q, p, tol) || !reaches_in_front(p, q, tol)) return out;
+  for (std::size_t i = 0, k = q.vertices.size(); i < k; ++i) {
+    const Vec3 &a = q.vertices[i], &b = q.vertices[(i + 1) % k];
+    if (std::abs(p.plane.signed_distance(a)) <= tol && std::abs(p.plane.signed_distance(b)) <= tol) out.push_back({a, b});
+  }
+  return out;
+}
+
+/// Per polygon, a box tree over its lines (items: positions in its list).
+std::vector<BoxTree> line_trees(const std::vector<std::vector<std::array<Vec3, 2>>>& lines) {
+  std::vector<BoxTree> out;
+  for (const auto& list : lines) {
+    std::vector<Bounds3> boxes;
+    for (const auto& [a, c] : list) {
+      Bounds3 box;
+      box.extend(a);
+      box.extend(c);
+      boxes.push_back(box);
+    }
+    out.emplace_back(boxes);
+  }
+  return out;
+}
+
+/// Whether a line of `lines` (in `tree`) lies along e and overlaps it: a
+/// contact that a shadow already traced (perhaps in pieces), whose rows a
+/// junction's would only crowd.
+bool covered(const BoxTree& tree, const std::vector<std::array<Vec3, 2>>& lines, const std::array<Vec3, 2>& e,
+             double tol) {
+  Bounds3 box;
+  box.extend(e[0]);
+  box.extend(e[1]);
+  bool found = false;
+  tree.query([&](const Bounds3& b) { return b.overlaps(box, tol); },
+             [&](int i) {
+               const auto& [a, c] = lines[std::size_t(i)];
+               found = segment_distance(e[0], e[1], a) <= tol && segment_distance(e[0], e[1], c) <= tol;
+               return !found;
+             });
+  return found;
+}
+
 /// The contact lines of every polygon: the D0 contact traces on their
-/// receivers, which lie on the occluder's boundary too. Each once, whichever
-/// lights traced it.
-std::vector<std::vector<std::array<Vec3, 2>>> contact_lines(const Scene& scene, const DiscontinuityBoundaries& b) {
+/// receivers, which lie on the occluder's boundary too, and every concave
+/// junction of two polygons (junction_edges, either way round), which no
+/// shadow traces where no light's occluder stands (a room's corners) but
+/// where the indirect light has the same profile. Each once: a trace
+/// whichever lights traced it, a junction (the first of a pair's two ways
+/// that has edges) where no trace lies along it.
+std::vector<std::vector<std::array<Vec3, 2>>> contact_lines(const Scene& scene, const DiscontinuityBoundaries& b,
+                                                            bool junctions) {
   std::vector<std::vector<std::array<Vec3, 2>>> lines(scene.polygons.size());
   std::set<std::array<double, 7>> seen;
   auto add = [&](int polygon, Vec3 a, Vec3 c) {
@@ -159,18 +220,37 @@ std::vector<std::vector<std::array<Vec3, 2>>> contact_lines(const Scene& scene, 
       add(int(r), t.a, t.b);
       if (t.occluder >= 0) add(t.occluder, t.a, t.b);
     }
+  if (!junctions) return lines;
+  const double tol = conforming_tolerance(scene);
+  const auto traced = line_trees(lines);
+  std::vector<Bounds3> boxes;
+  for (const ScenePolygon& p : scene.polygons) boxes.push_back(p.bounds);
+  const BoxTree tree(boxes);
+  for (int p = 0; p < int(scene.polygons.size()); ++p) {
+    const ScenePolygon& pp = scene.polygons[std::size_t(p)];
+    for (const int q : tree.collect([&](const Bounds3& box) { return box.overlaps(pp.bounds, tol); })) {
+      if (q <= p) continue;
+      const ScenePolygon& qq = scene.polygons[std::size_t(q)];
+      auto edges = junction_edges(pp, qq, tol);
+      if (edges.empty()) edges = junction_edges(qq, pp, tol);
+      for (const auto& e : edges)
+        for (const int x : {p, q})
+          if (!covered(traced[std::size_t(x)], lines[std::size_t(x)], e, tol)) add(x, e[0], e[1]);
+    }
+  }
   return lines;
 }
 
-/// Rows of points along `line` at distance d on either side, about 2d
-/// apart, kept where they lie inside the polygon `loop` by more than d / 2.
+/// Rows of points along `line` at distance d on either side, about
+/// `spacing` apart, kept where they lie inside the polygon `loop` by more
+/// than d / 2.
 void grading_row(const Frame& frame, std::span<const Vec2> loop, const std::array<Vec3, 2>& line, double d,
-                 std::vector<Vec3>& out) {
+                 double spacing, std::vector<Vec3>& out) {
   const Vec2 a = frame.to_local(line[0]), b = frame.to_local(line[1]);
   const double len = length(b - a);
   if (!(len > d)) return;
   const Vec2 u = (b - a) * (1 / len), w{-u.y, u.x};
-  const int n = std::max(1, int(std::ceil(len / (2 * d))));
+  const int n = std::max(1, int(std::ceil(len / spacing)));
   for (int i = 0; i < n; ++i) {
     const Vec2 along = a + u * (len * (i + 0.5) / n);
     for (const double side : {d, -d}) {
@@ -180,23 +260,37 @@ void grading_row(const Frame& frame, std::span<const Vec2> loop, const std::arra
   }
 }
 
-/// A boundary layer at contact lines: the indirect light there has a
-/// logarithmic profile (a point at height h above the floor sees the floor
-/// within about h of the foot, which the contact darkens), which one linear
-/// element over max_edge smears into a bright band. Rows of vertices at
-/// max_edge / 2, / 4, ... resolve it geometrically, as boundary layers are
-/// meshed in finite elements.
+/// A boundary layer at contact lines and junctions: the indirect light
+/// there has a logarithmic profile (a point at height h above the floor
+/// sees the floor within about h of the foot, which the contact darkens),
+/// which one linear element over max_edge smears into a bright band. Rows
+/// of vertices at max_edge / 2, / 4, ... resolve it geometrically, as
+/// boundary layers are meshed in finite elements: the first
+/// contact_grading rows as extra points (each about twice its distance
+/// apart, so the elements between them stay well shaped), then
+/// contact_fine_rows more, as far apart as the last of those, as late
+/// points (`late`): elements thin across the line and long along it, as
+/// the light is, for a fraction of the vertices of well-shaped ones.
 std::vector<std::vector<Vec3>> contact_grading(const Scene& scene, const DiscontinuityBoundaries& b,
-                                               const MeshingOptions& opt) {
-  const auto lines = contact_lines(scene, b);
+                                               const MeshingOptions& opt, std::vector<std::vector<Vec3>>& late) {
+  const auto lines = contact_lines(scene, b, opt.interreflection);
   std::vector<std::vector<Vec3>> out(scene.polygons.size());
+  late.assign(scene.polygons.size(), {});
+  const double coarsest_spacing = 2 * opt.max_edge / double(1 << std::max(1, opt.contact_grading));
   for (std::size_t p = 0; p < lines.size(); ++p) {
     if (lines[p].empty()) continue;
     const Frame frame = Frame::from_polygon(scene.polygons[p].vertices);
     std::vector<Vec2> loop;
     for (const Vec3& v : scene.polygons[p].vertices) loop.push_back(frame.to_local(v));
-    for (const auto& line : lines[p])
-      for (int k = 1; k <= opt.contact_grading; ++k) grading_row(frame, loop, line, opt.max_edge / double(1 << k), out[p]);
+    for (const auto& line : lines[p]) {
+      for (int k = 1; k <= opt.contact_grading; ++k) {
+        const double d = opt.max_edge / double(1 << k);
+        grading_row(frame, loop, line, d, 2 * d, out[p]);
+      }
+      const int fine = opt.interreflection ? opt.contact_fine_rows : 0;
+      for (int k = opt.contact_grading + 1; k <= opt.contact_grading + fine; ++k)
+        grading_row(frame, loop, line, opt.max_edge / double(1 << k), coarsest_spacing, late[p]);
+    }
   }
   return out;
 }
@@ -220,10 +314,14 @@ DiscontinuityMesh mesh_boundaries(const Scene& scene, const DiscontinuityBoundar
                                   const MeshingOptions& options) {
   MeshingOptions opt = options;
   if (!(opt.max_edge > 0)) opt.max_edge = default_max_edge(scene);
-  const auto grading = contact_grading(scene, boundaries, opt);
+  std::vector<std::vector<Vec3>> fine;
+  const auto grading = contact_grading(scene, boundaries, opt, fine);
   opt.extra_points.resize(scene.polygons.size());
-  for (std::size_t p = 0; p < grading.size(); ++p)
+  opt.late_points.resize(scene.polygons.size());
+  for (std::size_t p = 0; p < grading.size(); ++p) {
     opt.extra_points[p].insert(opt.extra_points[p].end(), grading[p].begin(), grading[p].end());
+    opt.late_points[p].insert(opt.late_points[p].end(), fine[p].begin(), fine[p].end());
+  }
   DiscontinuityMesh out;
   out.traces = boundaries.traces;
   out.stats = boundaries.stats;

@@ -39,6 +39,15 @@ struct MeshingOptions {
   /// (an occluder standing on the receiver), at max_edge / 2^k for k = 1 ..
   /// contact_grading, on both polygons. 0: none.
   int contact_grading = 3;
+  /// Where the light is to be interreflected: then every concave junction
+  /// of two polygons (a room's corners, not only the contacts of lights'
+  /// occluders) is graded too, and contact_fine_rows rows more, at
+  /// max_edge / 2^k for k = contact_grading + 1 ..., spaced along the line
+  /// as the last of those (thin elements along it, inserted as late
+  /// points). The indirect light's profile across such a line is what they
+  /// resolve; direct light alone does not vary so there.
+  bool interreflection = false;
+  int contact_fine_rows = 2;
   /// The name under which triangulation reports its progress.
   std::string stage = "triangulate";
 };

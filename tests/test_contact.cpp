@@ -97,12 +97,14 @@ TEST(ContactLight, FootStripsOfABoxMatchThePathTracer) {
   // graded and refined (without that the shadowed sides' feet were 28 %
   // dark); 0.048 once pairs across a contact line refine by their factor;
   // 0.054 (side 5 at -5.4 %, was +4.8 %) once leaves send their direct
-  // light's slope. What remains is two errors that cancelled: the vertices
-  // on the line take the mean of the partner's nearest leaf, brighter than
-  // its limit there (side 4's 2x), and the linear elements from the line
-  // to the first grading row (5.6 % of the height) under-run the concave
-  // profile above it by 13-25 %.
-  test::ratchet_at_most("worst foot strip, relative to the path tracer", worst, 0.054, 1.15, 0.02);
+  // light's slope, which undid one of two errors that cancelled: the
+  // vertices on the line took the mean of the partner's nearest leaf,
+  // brighter than its limit there (side 4's line twice the path tracer's),
+  // and the linear elements from the line to the first grading row (5.6 %
+  // of the height) under-run the concave profile above it by 13-25 %.
+  // 0.040 with the contact band (the line's values within 3 %) and two
+  // finer rows (1.4 % of the height): what remains is the under-run.
+  test::ratchet_at_most("worst foot strip, relative to the path tracer", worst, 0.040, 1.15, 0.02);
 }
 
 /// The worst departure of a row's mean from the reference's, over the rows
@@ -146,10 +148,13 @@ TEST(ContactLight, TheCornellShortBlocksFootAgainstThePathTracer) {
   std::printf("[ contact  ] Cornell short block's foot: worst row %.4f, worst 8 x 8 block %.4f at (%d, %d)\n", row,
               block.relative, block.x, block.y);
   // Measured 0.224 and 0.342 until leaves' light took its direct slope,
-  // 0.214 and 0.326 since: the rows along the line are 14-21 % too bright.
-  test::ratchet_at_most("Cornell short block's foot, worst row against the path tracer", row, 0.214, 1.1, 0.05);
-  test::ratchet_at_most("Cornell short block's foot, worst 8 x 8 block against the path tracer", block.relative, 0.326,
-                        1.1, 0.05);
+  // 0.214 and 0.326 then (the rows along the line 14-21 % too bright), 0.069
+  // and 0.136 with the contact band, which takes the light of leaves beside
+  // a point from the partner's display mesh (the band along the line 3-7 %
+  // bright).
+  test::ratchet_at_most("Cornell short block's foot, worst row against the path tracer", row, 0.069, 1.15, 0.05);
+  test::ratchet_at_most("Cornell short block's foot, worst 8 x 8 block against the path tracer", block.relative, 0.136,
+                        1.15, 0.05);
 }
 
 /// Absorbed power of the default hierarchical solve against the dense

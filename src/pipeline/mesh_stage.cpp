@@ -436,6 +436,7 @@ std::vector<RgbD> build_mesh(const Visibility& vis, const PairTable& pairs, cons
   MeshingOptions mopt;
   mopt.max_edge = options.max_edge > 0 ? options.max_edge : default_max_edge(s);
   mopt.extra_points.resize(s.polygons.size());
+  mopt.interreflection = options.solver.bounces != 0 && options.solver.method == SolverMethod::hierarchical;
   check_element_budget(s, mopt.max_edge);
   if (options.mesh == MeshMethod::uniform) {
     lit.mesh_method = "uniform";

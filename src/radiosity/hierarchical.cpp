@@ -70,6 +70,7 @@
 #include <mutex>
 #include <span>
 
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
 
@@ -247,14 +248,14 @@ struct Cluster {
   double power = 0;  // the bins' total, mean over channels
 };
 
-/// The display mesh's direct irradiance as a field: exact at its vertices,
-/// linear over its triangles (which follow every shadow boundary), found by
-/// the mesh locator of each polygon. Quadrature over hierarchy elements reads
-/// it instead of recomputing visibility: cheap, and consistent with what the
-/// vertices show.
-class DirectField {
+/// Fields on the display mesh, exact at its vertices and linear over its
+/// triangles (which follow every shadow boundary), found by the mesh locator
+/// of each polygon: the direct irradiance, which quadrature over hierarchy
+/// elements reads instead of recomputing visibility (cheap, and consistent
+/// with what the vertices show), and any other per-vertex values given.
+class MeshField {
  public:
-  DirectField(const Scene& scene, const Mesh& mesh, const std::vector<RgbD>& hv) : mesh_(mesh), hv_(hv) {
+  MeshField(const Scene& scene, const Mesh& mesh, const std::vector<RgbD>& direct) : mesh_(mesh), direct_(direct) {
     std::vector<std::vector<int>> tris(scene.polygons.size());
     for (std::size_t t = 0; t < mesh.triangle_count(); ++t) tris[std::size_t(mesh.triangle_polygon[t])].push_back(int(t));
     locators_.reserve(tris.size());
@@ -262,27 +263,44 @@ class DirectField {
       locators_.emplace_back(mesh, Frame::from_polygon(scene.polygons[p].vertices), tris[p]);
   }
 
-  /// Interpolated H at x on `polygon` (for a point on no triangle, as on a
-  /// polygon's rim, the nearest triangle's value at the nearest point).
-  RgbD at(int polygon, const Vec3& x) const {
+  /// Interpolated direct irradiance at x on `polygon`.
+  RgbD at(int polygon, const Vec3& x) const { return at(polygon, x, direct_); }
+
+  /// The display vertices and weights that interpolate a per-vertex field
+  /// at x on `polygon`: the triangle holding x, or for a point on none (as
+  /// on a polygon's rim) the nearest triangle at the nearest point; weights
+  /// all zero where the polygon has no triangle.
+  struct Stencil {
+    std::array<std::uint32_t, 3> v{};
+    std::array<double, 3> w{};
+  };
+  Stencil stencil(int polygon, const Vec3& x) const {
+    Stencil out;
     const MeshLocator& locator = locators_[std::size_t(polygon)];
-    if (locator.empty()) return {};
+    if (locator.empty()) return out;
     const MeshLocator::Hit hit = locator.locate(x, HUGE_VAL);
-    if (hit.triangle < 0) return {};
+    if (hit.triangle < 0) return out;
     const auto& f = mesh_.triangles[std::size_t(hit.triangle)];
-    RgbD value;
     double weight = 0;
-    for (int k = 0; k < 3; ++k) {
-      const double u = std::clamp(hit.l[k], 0.0, 1.0);
-      value += hv_[std::size_t(f[std::size_t(k)])] * u;
-      weight += u;
+    for (std::size_t k = 0; k < 3; ++k) {
+      out.v[k] = std::uint32_t(f[k]);
+      weight += (out.w[k] = std::clamp(hit.l[k], 0.0, 1.0));
     }
-    return weight > 0 ? value / weight : value;
+    for (double& w : out.w) w = weight > 0 ? w / weight : 1.0 / 3;
+    return out;
+  }
+
+  /// The interpolated `values` (one per display vertex) at x on `polygon`.
+  RgbD at(int polygon, const Vec3& x, std::span<const RgbD> values) const {
+    const Stencil st = stencil(polygon, x);
+    RgbD value;
+    for (std::size_t k = 0; k < 3; ++k) value += values[st.v[k]] * st.w[k];
+    return value;
   }
 
  private:
   const Mesh& mesh_;
-  const std::vector<RgbD>& hv_;
+  const std::vector<RgbD>& direct_;
   std::vector<MeshLocator> locators_;
 };
 
@@ -290,7 +308,7 @@ struct Context {
   const Scene& scene;
   const Visibility& vis;
   const PairTable& pairs;
-  const DirectField& direct;
+  const MeshField& direct;  // and the display mesh's other fields
   const SolverOptions& opt;
   double min_edge = 0;
   double epsilon_power = 0;  // W: links carrying less are accepted
@@ -344,17 +362,21 @@ std::array<Tri, 2> halves(const Tri& t, double* longest = nullptr) {
   return {{{a, m, o}, {m, b, o}}};
 }
 
-/// The integral of direct irradiance over a triangle by the degree-2 rule
-/// with three interior points (Strang & Fix): no point lies on an element
-/// edge or on a polygon's boundary, where contact shadows make the value
-/// ambiguous.
-RgbD rule(const Context& c, const Tri& t, int polygon) {
+/// The three interior points of the degree-2 rule on a triangle (Strang &
+/// Fix): each corner's weight 2/3 in one of them, the others' 1/6. No point
+/// lies on an element edge or on a polygon's boundary, where contact
+/// shadows make the value ambiguous.
+std::array<Vec3, 3> rule_points(const Tri& t) {
   static constexpr double kA = 2.0 / 3.0, kB = 1.0 / 6.0;
+  std::array<Vec3, 3> out;
+  for (std::size_t k = 0; k < 3; ++k) out[k] = t[k] * kA + t[(k + 1) % 3] * kB + t[(k + 2) % 3] * kB;
+  return out;
+}
+
+/// The integral of direct irradiance over a triangle by that rule.
+RgbD rule(const Context& c, const Tri& t, int polygon) {
   RgbD sum;
-  for (int k = 0; k < 3; ++k) {
-    const Vec3 p = t[std::size_t(k)] * kA + t[std::size_t((k + 1) % 3)] * kB + t[std::size_t((k + 2) % 3)] * kB;
-    sum += c.direct.at(polygon, p);
-  }
+  for (const Vec3& p : rule_points(t)) sum += c.direct.at(polygon, p);
   return sum * (tri_area(t) / 3.0);
 }
 
@@ -1561,7 +1583,8 @@ void rays_for(std::span<const Term> terms, int samples, std::vector<int>& rays) 
 /// random points of the source (seeded by `id` and the source; rays_for
 /// says how many). A point's rays, several hundred on a floor among boxes,
 /// are traced together.
-RgbD visible_sum(const Context& c, const Vec3& x, const Vec3& n, std::span<const Term> terms, std::uint64_t id) {
+RgbD visible_sum(const Context& c, const Vec3& x, const Vec3& n, std::span<const Term> terms, std::uint64_t id,
+                 std::vector<double>& fraction) {
   thread_local VisibilityBatch batch;
   thread_local std::vector<int> estimate, rays;
   batch.clear();
@@ -1579,17 +1602,40 @@ RgbD visible_sum(const Context& c, const Vec3& x, const Vec3& n, std::span<const
   }
   batch.trace(c.vis);
   RgbD sum;
-  for (std::size_t i = 0; i < terms.size(); ++i)
-    sum += terms[i].value * (estimate[i] >= 0 ? batch.visibility(estimate[i]) : double(terms[i].link->visibility));
+  fraction.clear();
+  for (std::size_t i = 0; i < terms.size(); ++i) {
+    fraction.push_back(estimate[i] >= 0 ? batch.visibility(estimate[i]) : double(terms[i].link->visibility));
+    sum += terms[i].value * fraction.back();
+  }
   return sum;
 }
+
+/// A term of a display vertex from a leaf within kNearRadii of its radii
+/// (on another polygon: a contact partner, or a corner's), as its gather
+/// took it: the leaf's mean radiosity times the factor, and the fraction of
+/// it that got through. The contact band (resolve_contact_band) takes it
+/// again from the partner's own display mesh.
+struct NearTerm {
+  std::uint32_t vertex;
+  float visibility;
+  const Node* source;
+  Vec3 x;  // the point gathered at (a millionth of the way into its leaf)
+  RgbD value;
+};
+
+/// Sources nearer than this many of their radii are beside the point: a
+/// source above the leaves is opened there (source_terms), so only leaves
+/// are taken whole so near.
+constexpr double kNearRadii = 2;
 
 /// Indirect irradiance at the point x (normal nrm) in `leaf`, from the
 /// links of the leaf and of its ancestors, with exact point factors. Where
 /// a link is partly blocked, the point casts its own rays (seeded by `id`):
 /// the element-to-element fraction would carry the shadow of the part of a
-/// leaf under a box to the point beside it.
-RgbD gather_point(const Context& c, const Node& leaf, const Vec3& nrm, Vec3 x, std::uint64_t id) {
+/// leaf under a box to the point beside it. Terms from leaves beside the
+/// point go to `near` (if given) as the vertex `id`'s.
+RgbD gather_point(const Context& c, const Node& leaf, const Vec3& nrm, Vec3 x, std::uint64_t id,
+                  std::vector<NearTerm>* near = nullptr) {
   // A millionth of the way into the leaf: at a corner or on an edge of the
   // polygon the factor to each source triangle is a one-sided limit whose
   // direction depends on that triangle, and the limits need not sum to the
@@ -1597,11 +1643,19 @@ RgbD gather_point(const Context& c, const Node& leaf, const Vec3& nrm, Vec3 x, s
   x = x + (leaf.centroid - x) * 1e-6;
   const RgbD from_clusters = gather_clusters(leaf, x, nrm);
   thread_local std::vector<Term> terms;
+  thread_local std::vector<double> fraction;
   terms.clear();
   for (const Node* n = &leaf; n; n = n->parent)
     for (const Link& l : n->links) add_terms(c, x, nrm, l, terms);
   reuse_weak_visibility(terms, from_clusters);
-  return from_clusters + visible_sum(c, x, nrm, terms, id);
+  const RgbD sum = visible_sum(c, x, nrm, terms, id, fraction);
+  if (near)
+    for (std::size_t i = 0; i < terms.size(); ++i) {
+      const Node& s = *terms[i].source;
+      if (s.leaf() && distance(x, s.centroid) < kNearRadii * s.radius)
+        near->push_back({std::uint32_t(id), float(fraction[i]), &s, x, terms[i].value});
+    }
+  return from_clusters + sum;
 }
 
 /// The display vertices of one leaf: [begin, end) of vertices_by_leaf's
@@ -1711,7 +1765,7 @@ RgbD interpolate(const std::array<RgbD, 6>& g, std::array<double, 3> b) {
 /// contact line (a copy on one side of a D0 edge) gathers at each: the
 /// light is discontinuous there. Returns the vertices interpolated.
 std::size_t gather_leaf(const Context& c, const Mesh& mesh, const LeafRun& run, std::span<const std::size_t> order,
-                        std::span<const Vec3> at, std::vector<RgbD>& indirect) {
+                        std::span<const Vec3> at, std::vector<RgbD>& indirect, std::vector<NearTerm>& near) {
   const Node& leaf = *run.leaf;
   const Vec3& nrm = c.normal(leaf);
   const auto vertices = order.subspan(run.begin, run.end - run.begin);
@@ -1723,15 +1777,134 @@ std::size_t gather_leaf(const Context& c, const Mesh& mesh, const LeafRun& run, 
       for (std::size_t v : vertices) indirect[v] = interpolate(*g, barycentric(leaf, at[v], nrm));
       return vertices.size();
     }
-  for (std::size_t v : vertices) indirect[v] = gather_point(c, leaf, nrm, at[v], v);
+  for (std::size_t v : vertices) indirect[v] = gather_point(c, leaf, nrm, at[v], v, &near);
   return 0;
+}
+
+/// One weight of a display vertex's light on the display mesh's R at
+/// another vertex (resolve_contact_band).
+struct BandEntry {
+  std::uint32_t vertex;
+  float weight;
+};
+
+/// What a source leaf s sends the point x (normal n) over the triangle t
+/// of it, as weights on the display mesh's R (appended to `row`, each times
+/// `scale`): t is quartered where x is nearer its centroid than kNearRadii
+/// of its radii, `depth` times at most, and each piece sends its exact
+/// factor times its R by the three-point rule (by its centroid alone beyond
+/// four of its radii, where the kernel is nearly flat over it), each
+/// point's R interpolated on the display triangle holding it. Beside a
+/// contact line most of what a point receives comes from within its own
+/// distance of the line, where the partner's R varies fastest.
+void band_stencil(const Context& c, const Vec3& x, const Vec3& n, const Node& s, const Tri& t, int depth,
+                  double scale, std::vector<BandEntry>& row) {
+  const Vec3 centre = (t[0] + t[1] + t[2]) / 3.0;
+  double radius = 0;
+  for (const Vec3& v : t) radius = std::max(radius, distance(v, centre));
+  if (depth > 0 && distance(x, centre) < kNearRadii * radius) {
+    const Vec3 a = (t[0] + t[1]) * 0.5, b = (t[1] + t[2]) * 0.5, e = (t[2] + t[0]) * 0.5;
+    for (const Tri& q : {Tri{t[0], a, e}, Tri{a, t[1], b}, Tri{e, b, t[2]}, Tri{a, b, e}})
+      band_stencil(c, x, n, s, q, depth - 1, scale, row);
+    return;
+  }
+  const double f = point_front_form_factor(x, n, t, c.normal(s));
+  if (!(f > 0)) return;
+  const bool far = distance(x, centre) > 4 * radius;
+  thread_local std::vector<Vec3> points;
+  points.clear();
+  if (far) points.push_back(centre);
+  else for (const Vec3& p : rule_points(t)) points.push_back(p);
+  for (const Vec3& p : points) {
+    const MeshField::Stencil st = c.direct.stencil(s.polygon, p);
+    for (std::size_t k = 0; k < 3; ++k)
+      if (st.w[k] > 0) row.push_back({st.v[k], float(scale * f / double(points.size()) * st.w[k])});
+  }
+}
+
+/// Sums the entries of `row` that weigh the same vertex (a leaf's pieces
+/// read the same few display triangles: a room of 3,001 box polygons held
+/// 2 GB of entries before), in vertex order, at their exact size.
+void merge_by_vertex(std::vector<BandEntry>& row) {
+  std::sort(row.begin(), row.end(), [](const BandEntry& a, const BandEntry& b) { return a.vertex < b.vertex; });
+  std::size_t out = 0;
+  for (std::size_t i = 0; i < row.size(); ++i)
+    if (out > 0 && row[out - 1].vertex == row[i].vertex) row[out - 1].weight += row[i].weight;
+    else row[out++] = row[i];
+  row.resize(out);
+  row.shrink_to_fit();
+}
+
+/// The quarterings of a near source leaf (band_stencil), where the point is
+/// near the piece. Deeper cuts change nothing that the tests resolve (2, 3,
+/// 4: box_on_floor's foot strips 4.0, 4.4, 4.5 %, the Cornell close-up's
+/// worst row 6.9 % each) for 20 % more time a level.
+constexpr int kNearDepth = 2;
+
+/// Jacobi passes of the contact band: on both sides of a contact line each
+/// point's light comes mostly from the other side's, a coupling of about
+/// rho^2 / 4 a pass, so three passes leave about 1e-3 of the first change.
+constexpr int kBandPasses = 3;
+
+/// The contact band: the display vertices whose gather took a leaf beside
+/// them (`near`, by vertex) take those terms again from the display mesh's
+/// R = rho (direct + indirect) over each such leaf, in Jacobi passes from
+/// the gathered values: each vertex's value is then its gather with those
+/// terms replaced by a linear function of the mesh's R (band_stencil),
+/// built once. A leaf's mean is brighter than its partner's limit at a
+/// contact line (where each side sees mostly the other's dark foot): a
+/// close-up of the Cornell box's short block had its rows along the line
+/// 14-21 % too bright against the path tracer, 7 % with the band. The
+/// display mesh is graded toward every concave junction for it (the rows
+/// of contact_grading), and the cost grows with the vertices beside them.
+void resolve_contact_band(const Context& c, const Mesh& mesh, const std::vector<RgbD>& direct,
+                          std::vector<NearTerm>& near, std::vector<RgbD>& indirect) {
+  if (near.empty()) return;
+  std::stable_sort(near.begin(), near.end(), [](const NearTerm& a, const NearTerm& b) { return a.vertex < b.vertex; });
+  std::vector<std::size_t> starts;
+  for (std::size_t i = 0; i < near.size(); ++i)
+    if (i == 0 || near[i].vertex != near[i - 1].vertex) starts.push_back(i);
+  starts.push_back(near.size());
+  const std::size_t runs = starts.size() - 1;
+  std::vector<std::vector<BandEntry>> rows(runs);
+  std::vector<RgbD> base(runs);
+  Progress progress("hierarchical contact band", runs);
+  tbb::parallel_for(std::size_t(0), runs, [&](std::size_t r) {
+    const std::size_t v = near[starts[r]].vertex;
+    const Vec3& nrm = c.scene.polygons[std::size_t(mesh.vertex_polygon[v])].normal;
+    base[r] = indirect[v];
+    for (std::size_t i = starts[r]; i < starts[r + 1]; ++i) {
+      const NearTerm& t = near[i];
+      base[r] -= t.value * double(t.visibility);
+      band_stencil(c, t.x, nrm, *t.source, t.source->corner, kNearDepth, double(t.visibility), rows[r]);
+    }
+    merge_by_vertex(rows[r]);
+    progress.advance();
+  });
+  progress.done();
+  std::size_t entries = 0;
+  for (const auto& row : rows) entries += row.size();
+  log_debug("contact band: {} display vertices, {} terms from leaves beside them, {} weights", runs, near.size(),
+            entries);
+  std::vector<RgbD> reflected(mesh.vertex_count());
+  for (int pass = 0; pass < kBandPasses; ++pass) {
+    for (std::size_t v = 0; v < reflected.size(); ++v)
+      reflected[v] = to_double(c.scene.material_of(mesh.vertex_polygon[v]).reflectance) * (direct[v] + indirect[v]);
+    tbb::parallel_for(std::size_t(0), runs, [&](std::size_t r) {
+      RgbD value = base[r];
+      for (const BandEntry& e : rows[r]) value += reflected[e.vertex] * double(e.weight);
+      for (int ch = 0; ch < 3; ++ch) value[ch] = std::max(0.0, value[ch]);
+      indirect[near[starts[r]].vertex] = value;
+    });
+  }
 }
 
 /// The indirect irradiance of every display vertex (the display mesh is
 /// graded toward contact lines, where it varies fastest), leaf by leaf
-/// (gather_leaf). Each value depends on its leaf and vertex alone, not on
-/// the order or the threads.
-std::vector<RgbD> display_gather(const Context& c, const Hierarchy& h, const Mesh& mesh, SolveResult& out) {
+/// (gather_leaf), then the contact band's. Each value depends on its leaf
+/// and vertex alone, not on the order or the threads.
+std::vector<RgbD> display_gather(const Context& c, const Hierarchy& h, const Mesh& mesh,
+                                 const std::vector<RgbD>& direct, SolveResult& out) {
   std::vector<RgbD> indirect(mesh.vertex_count());
   std::vector<Vec3> at(mesh.vertex_count());
   const double side_offset = SceneTolerances::of(c.scene).side_offset;
@@ -1740,12 +1913,18 @@ std::vector<RgbD> display_gather(const Context& c, const Hierarchy& h, const Mes
   const std::vector<LeafRun> runs = vertices_by_leaf(c, h, mesh, at, order);
   Progress progress("hierarchical display gather", order.size());
   std::atomic<std::size_t> interpolated{0};
+  tbb::enumerable_thread_specific<std::vector<NearTerm>> near;
   tbb::parallel_for(std::size_t(0), runs.size(), [&](std::size_t i) {
-    interpolated.fetch_add(gather_leaf(c, mesh, runs[i], order, at, indirect), std::memory_order_relaxed);
+    interpolated.fetch_add(gather_leaf(c, mesh, runs[i], order, at, indirect, near.local()), std::memory_order_relaxed);
     progress.advance(runs[i].end - runs[i].begin);
   });
   progress.done();
   out.interpolated_vertices = interpolated.load();
+  std::vector<NearTerm> all;
+  for (auto& part : near) all.insert(all.end(), part.begin(), part.end());
+  // A count of bounces asked is kept exactly: the band's passes would add
+  // bounces to the terms they take again.
+  if (c.opt.bounces < 0) resolve_contact_band(c, mesh, direct, all, indirect);
   return indirect;
 }
 
@@ -1792,7 +1971,7 @@ SolveResult solve_hierarchical(const Scene& scene, Mesh& mesh, const Visibility&
                                const PairTable& pairs, const std::vector<RgbD>& direct_vertex,
                                const SolverOptions& opt) {
   const std::uint64_t rays0 = vis.rays_cast();
-  const DirectField field(scene, mesh, direct_vertex);
+  const MeshField field(scene, mesh, direct_vertex);
   Context c{scene, vis, pairs, field, opt};
   SolveResult out;
   out.method = opt.bounces >= 0 ? "hierarchical-jacobi" : "hierarchical";
@@ -1818,7 +1997,7 @@ SolveResult solve_hierarchical(const Scene& scene, Mesh& mesh, const Visibility&
   }
   out.residual = power > 0 && rounds > 0 ? residual / power : 0.0;
 
-  std::vector<RgbD> indirect = rounds > 0 ? display_gather(c, h, mesh, out) : std::vector<RgbD>(mesh.vertex_count());
+  std::vector<RgbD> indirect = rounds > 0 ? display_gather(c, h, mesh, direct_vertex, out) : std::vector<RgbD>(mesh.vertex_count());
   write_radiosity(scene, mesh, direct_vertex, indirect);
   account_energy(c, h, out);
   out.nodes = c.nodes.load();
