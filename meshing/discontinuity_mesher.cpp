@@ -146,7 +146,8 @@ void arrange_all(const Scene& scene, DiscontinuityBoundaries& out) {
 
 /// Whether some vertex of p lies in front of q's plane by more than tol.
 bool reaches_in_front(const ScenePolygon& p, const ScenePolygon& q, double tol) {
-  return std::any_of(p.vertices.begin(), p.vertices.end(), [&](const Vec3& v) { return q.plane.signed_distance(v) > tol; });
+  return std::any_of(p.vertices.begin(), p.vertices.end(),
+                     [&](const Vec3& v) { return q.plane.signed_distance(v) > tol; });
 }
 
 /// The edges of q lying in p's plane (within tol), when q stands in front of
@@ -160,7 +161,8 @@ std::vector<std::array<Vec3, 2>> junction_edges(const ScenePolygon& p, const Sce
   if (!in_front || !reaches_in_front(q, p, tol) || !reaches_in_front(p, q, tol)) return out;
   for (std::size_t i = 0, k = q.vertices.size(); i < k; ++i) {
     const Vec3 &a = q.vertices[i], &b = q.vertices[(i + 1) % k];
-    if (std::abs(p.plane.signed_distance(a)) <= tol && std::abs(p.plane.signed_distance(b)) <= tol) out.push_back({a, b});
+    const auto on_p = [&](const Vec3& x) { return std::abs(p.plane.signed_distance(x)) <= tol; };
+    if (on_p(a) && on_p(b)) out.push_back({a, b});
   }
   return out;
 }
@@ -276,7 +278,7 @@ std::vector<std::vector<Vec3>> contact_grading(const Scene& scene, const Discont
   const auto lines = contact_lines(scene, b, opt.interreflection);
   std::vector<std::vector<Vec3>> out(scene.polygons.size());
   late.assign(scene.polygons.size(), {});
-  const double coarsest_spacing = 2 * opt.max_edge / double(1 << std::max(1, opt.contact_grading));
+  const double coarsest_spacing = 2 * opt.max_edge / double(1 << std::max(0, opt.contact_grading));
   for (std::size_t p = 0; p < lines.size(); ++p) {
     if (lines[p].empty()) continue;
     const Frame frame = Frame::from_polygon(scene.polygons[p].vertices);
@@ -287,7 +289,7 @@ std::vector<std::vector<Vec3>> contact_grading(const Scene& scene, const Discont
         const double d = opt.max_edge / double(1 << k);
         grading_row(frame, loop, line, d, 2 * d, out[p]);
       }
-      const int fine = opt.interreflection ? opt.contact_fine_rows : 0;
+      const int fine = opt.interreflection && opt.contact_grading > 0 ? opt.contact_fine_rows : 0;
       for (int k = opt.contact_grading + 1; k <= opt.contact_grading + fine; ++k)
         grading_row(frame, loop, line, opt.max_edge / double(1 << k), coarsest_spacing, late[p]);
     }

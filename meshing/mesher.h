@@ -47,6 +47,7 @@ struct MeshingOptions {
   /// points). The indirect light's profile across such a line is what they
   /// resolve; direct light alone does not vary so there.
   bool interreflection = false;
+  /// The finer rows' count (with interreflection and contact_grading > 0).
   int contact_fine_rows = 2;
   /// The name under which triangulation reports its progress.
   std::string stage = "triangulate";

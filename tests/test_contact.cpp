@@ -117,6 +117,7 @@ double worst_row(const Image& img, const Image& ref) {
       a += double(img.at(x, y).sum());
       b += double(ref.at(x, y).sum());
     }
+    EXPECT_GT(b, 0) << "row " << y << " of the reference is black";
     worst = std::max(worst, std::abs(a / b - 1));
   }
   return worst;
@@ -126,8 +127,8 @@ TEST(ContactLight, TheCornellShortBlocksFootAgainstThePathTracer) {
   // Close up on the foot of the short block's front face, which faces away
   // from the light: the face above, the floor (in the block's shadow) below,
   // the contact line across the middle, lit by indirect light alone. At
-  // this scale (a pixel is about 1.3 mm) the band along the line is a few
-  // rows: rows average 112 pixels, so the 1,024-spp reference's noise is
+  // this scale (a pixel is about 1 mm) the band along the line is a few
+  // rows: rows average 96 pixels, so the 1,024-spp reference's noise is
   // about 1 % a row.
   const std::string path = test::source_path("scenes/cornell_box.obj");
   const Scene scene = load_obj(path);

@@ -46,8 +46,8 @@
 //
 // Sources send a linear radiosity, not their mean: after every sweep each
 // element fits a slope to its leaves' R (least squares, limited so that it
-// stays non-negative), and a link from a source with children carries the
-// first moment of the factor over it besides the factor. With means alone a
+// stays non-negative; a leaf's is its direct light's), and a link carries
+// the first moment of the factor over its source besides the factor. With means alone a
 // coarse source sends each receiver the same share of its bright and dark
 // parts; across a room the bright middle of a floor element sees more of
 // the far room than its rim by a wall, and 1.2 % of a closed room's light
@@ -275,7 +275,7 @@ class MeshField {
     std::array<double, 3> w{};
   };
   Stencil stencil(int polygon, const Vec3& x) const {
-    Stencil out;
+    Stencil out;  // all weights zero: nothing to interpolate
     const MeshLocator& locator = locators_[std::size_t(polygon)];
     if (locator.empty()) return out;
     const MeshLocator::Hit hit = locator.locate(x, HUGE_VAL);
@@ -286,7 +286,7 @@ class MeshField {
       out.v[k] = std::uint32_t(f[k]);
       weight += (out.w[k] = std::clamp(hit.l[k], 0.0, 1.0));
     }
-    for (double& w : out.w) w = weight > 0 ? w / weight : 1.0 / 3;
+    for (double& w : out.w) w = weight > 0 ? w / weight : 1.0 / 3;  // a degenerate hit: the mean
     return out;
   }
 
@@ -294,7 +294,8 @@ class MeshField {
   RgbD at(int polygon, const Vec3& x, std::span<const RgbD> values) const {
     const Stencil st = stencil(polygon, x);
     RgbD value;
-    for (std::size_t k = 0; k < 3; ++k) value += values[st.v[k]] * st.w[k];
+    for (std::size_t k = 0; k < 3; ++k)
+      if (st.w[k] > 0) value += values[st.v[k]] * st.w[k];
     return value;
   }
 
@@ -841,9 +842,11 @@ std::array<Vec2, 3> direct_slope(const Context& c, const Node& n) {
   const Frame& frame = c.frames[std::size_t(n.polygon)];
   std::array<Vec2, 3> d, at;
   std::array<RgbD, 3> h;
+  const auto points = rule_points(n.corner);  // halfway from the centroid to each corner
   for (std::size_t k = 0; k < 3; ++k) {
-    at[k] = in_frame(frame, n.corner[k] - n.centroid) * 0.5;
-    h[k] = c.direct.at(n.polygon, n.centroid + (n.corner[k] - n.centroid) * 0.5);
+    d[k] = in_frame(frame, n.corner[k] - n.centroid);
+    at[k] = in_frame(frame, points[k] - n.centroid);
+    h[k] = c.direct.at(n.polygon, points[k]);
   }
   const Vec2 a = at[1] - at[0], b = at[2] - at[0];
   const double det = a.x * b.y - a.y * b.x;
@@ -854,7 +857,6 @@ std::array<Vec2, 3> direct_slope(const Context& c, const Node& n) {
     const double da = h[1][k] - h[0][k], db = h[2][k] - h[0][k];
     g[ch] = Vec2{(da * b.y - db * a.y) / det, (db * a.x - da * b.x) / det} * n.rho[k];
   }
-  second_moment(frame, n, d);
   return limited(g, n.rho * n.direct, d);
 }
 
@@ -908,7 +910,7 @@ bool has_slope(const Node& n) {
 /// 0.7 % of the reflected power; with the slopes, 0.1 %).
 RgbD sent(const Node& s, double f, const Moment& m) {
   RgbD out = s.reflected * f;
-  if (m[0] == 0 && m[1] == 0) return out;  // a leaf, or a source far off: no slope to read
+  if (m[0] == 0 && m[1] == 0) return out;  // a source far off, or with no slope to read
   const Vec2 w{double(m[0]), double(m[1])};
   for (int ch = 0; ch < 3; ++ch) out[ch] += dot(s.slope[std::size_t(ch)], w);
   return out;
@@ -993,6 +995,11 @@ const Cluster* build_clusters(const Context& c, Hierarchy& h, std::span<Node*> r
   return h.clusters.back().get();
 }
 
+/// Sources nearer than this many of their radii are beside the point: a
+/// source above the leaves is opened there (source_terms), so only leaves
+/// are taken whole so near.
+constexpr double kNearRadii = 2;
+
 /// Calls emit(element, factor, moment) for each element of `source` as the
 /// point x (normal n) gathers it. A point closer to the source than its size
 /// sees its radiosity vary across it (the floor darkening toward a box's
@@ -1009,7 +1016,7 @@ template <class Emit>
 void source_terms(const Context& c, const Vec3& x, const Vec3& n, const Node& source, bool display, double known,
                   Emit&& emit) {
   const double d = distance(x, source.centroid);
-  if (!source.leaf() && d < 2 * source.radius) {
+  if (!source.leaf() && d < kNearRadii * source.radius) {
     for (const auto& k : source.children()) source_terms(c, x, n, *k, display, -1.0, emit);
     return;
   }
@@ -1612,8 +1619,8 @@ RgbD visible_sum(const Context& c, const Vec3& x, const Vec3& n, std::span<const
 
 /// A term of a display vertex from a leaf within kNearRadii of its radii
 /// (on another polygon: a contact partner, or a corner's), as its gather
-/// took it: the leaf's mean radiosity times the factor, and the fraction of
-/// it that got through. The contact band (resolve_contact_band) takes it
+/// took it: what the leaf's linear radiosity sends through the factor, and
+/// the fraction of it that got through. The contact band (resolve_contact_band) takes it
 /// again from the partner's own display mesh.
 struct NearTerm {
   std::uint32_t vertex;
@@ -1623,10 +1630,6 @@ struct NearTerm {
   RgbD value;
 };
 
-/// Sources nearer than this many of their radii are beside the point: a
-/// source above the leaves is opened there (source_terms), so only leaves
-/// are taken whole so near.
-constexpr double kNearRadii = 2;
 
 /// Indirect irradiance at the point x (normal nrm) in `leaf`, from the
 /// links of the leaf and of its ancestors, with exact point factors. Where
@@ -1763,7 +1766,12 @@ RgbD interpolate(const std::array<RgbD, 6>& g, std::array<double, 3> b) {
 /// where the leaf holds many and the light is smooth across it
 /// (smooth_samples), else a gather at each. A leaf holding a vertex of a
 /// contact line (a copy on one side of a D0 edge) gathers at each: the
-/// light is discontinuous there. Returns the vertices interpolated.
+/// light is discontinuous there. Only gathered vertices take part in the
+/// contact band: an interpolated leaf passed the smoothness test, so its
+/// vertices are within kInterpolationTolerance of their gathers. (Refusing
+/// to interpolate leaves beside another polygon's moved no image figure by
+/// more than 0.002 points, for 40 % more time at 3,001 box polygons.)
+/// Returns the vertices interpolated.
 std::size_t gather_leaf(const Context& c, const Mesh& mesh, const LeafRun& run, std::span<const std::size_t> order,
                         std::span<const Vec3> at, std::vector<RgbD>& indirect, std::vector<NearTerm>& near) {
   const Node& leaf = *run.leaf;
@@ -1836,14 +1844,15 @@ void merge_by_vertex(std::vector<BandEntry>& row) {
 }
 
 /// The quarterings of a near source leaf (band_stencil), where the point is
-/// near the piece. Deeper cuts change nothing that the tests resolve (2, 3,
-/// 4: box_on_floor's foot strips 4.0, 4.4, 4.5 %, the Cornell close-up's
-/// worst row 6.9 % each) for 20 % more time a level.
+/// near the piece. Deeper cuts did not do better (2, 3, 4: box_on_floor's
+/// foot strips 4.0, 4.4, 4.5 %, the Cornell close-up's worst row 6.9 %
+/// each) for 20 % more time a level.
 constexpr int kNearDepth = 2;
 
 /// Jacobi passes of the contact band: on both sides of a contact line each
 /// point's light comes mostly from the other side's, a coupling of about
-/// rho^2 / 4 a pass, so three passes leave about 1e-3 of the first change.
+/// rho^2 / 4 a pass, so three passes leave (rho^2 / 4)^3 of the first
+/// change: 2e-4 at rho 0.5, 3e-3 at 0.75.
 constexpr int kBandPasses = 3;
 
 /// The contact band: the display vertices whose gather took a leaf beside
@@ -1855,8 +1864,9 @@ constexpr int kBandPasses = 3;
 /// contact line (where each side sees mostly the other's dark foot): a
 /// close-up of the Cornell box's short block had its rows along the line
 /// 14-21 % too bright against the path tracer, 7 % with the band. The
-/// display mesh is graded toward every concave junction for it (the rows
-/// of contact_grading), and the cost grows with the vertices beside them.
+/// display mesh is graded toward every concave junction where light is
+/// interreflected (MeshingOptions::interreflection), so the partner's mesh
+/// resolves its light there; the cost grows with the vertices beside them.
 void resolve_contact_band(const Context& c, const Mesh& mesh, const std::vector<RgbD>& direct,
                           std::vector<NearTerm>& near, std::vector<RgbD>& indirect) {
   if (near.empty()) return;
@@ -1886,10 +1896,10 @@ void resolve_contact_band(const Context& c, const Mesh& mesh, const std::vector<
   for (const auto& row : rows) entries += row.size();
   log_debug("contact band: {} display vertices, {} terms from leaves beside them, {} weights", runs, near.size(),
             entries);
-  std::vector<RgbD> reflected(mesh.vertex_count());
+  std::vector<RgbD> rho(mesh.vertex_count()), reflected(mesh.vertex_count());
+  for (std::size_t v = 0; v < rho.size(); ++v) rho[v] = to_double(c.scene.material_of(mesh.vertex_polygon[v]).reflectance);
   for (int pass = 0; pass < kBandPasses; ++pass) {
-    for (std::size_t v = 0; v < reflected.size(); ++v)
-      reflected[v] = to_double(c.scene.material_of(mesh.vertex_polygon[v]).reflectance) * (direct[v] + indirect[v]);
+    for (std::size_t v = 0; v < reflected.size(); ++v) reflected[v] = rho[v] * (direct[v] + indirect[v]);
     tbb::parallel_for(std::size_t(0), runs, [&](std::size_t r) {
       RgbD value = base[r];
       for (const BandEntry& e : rows[r]) value += reflected[e.vertex] * double(e.weight);
@@ -1901,8 +1911,9 @@ void resolve_contact_band(const Context& c, const Mesh& mesh, const std::vector<
 
 /// The indirect irradiance of every display vertex (the display mesh is
 /// graded toward contact lines, where it varies fastest), leaf by leaf
-/// (gather_leaf), then the contact band's. Each value depends on its leaf
-/// and vertex alone, not on the order or the threads.
+/// (gather_leaf), then the contact band's. Each gathered value depends on
+/// its leaf and vertex alone and the band's on the gathered values, not on
+/// the order or the threads.
 std::vector<RgbD> display_gather(const Context& c, const Hierarchy& h, const Mesh& mesh,
                                  const std::vector<RgbD>& direct, SolveResult& out) {
   std::vector<RgbD> indirect(mesh.vertex_count());
@@ -1997,7 +2008,8 @@ SolveResult solve_hierarchical(const Scene& scene, Mesh& mesh, const Visibility&
   }
   out.residual = power > 0 && rounds > 0 ? residual / power : 0.0;
 
-  std::vector<RgbD> indirect = rounds > 0 ? display_gather(c, h, mesh, direct_vertex, out) : std::vector<RgbD>(mesh.vertex_count());
+  std::vector<RgbD> indirect =
+      rounds > 0 ? display_gather(c, h, mesh, direct_vertex, out) : std::vector<RgbD>(mesh.vertex_count());
   write_radiosity(scene, mesh, direct_vertex, indirect);
   account_energy(c, h, out);
   out.nodes = c.nodes.load();
