@@ -862,3 +862,54 @@ TEST(DirectCacheAcrossPasses, EveryVertexHasItsOwnExactLight) {
 
 }  // namespace
 }  // namespace penumbra
+
+namespace penumbra {
+namespace {
+
+/// The distances from the junction (x = 0 on the floor, y = 0 on the wall:
+/// coordinate `axis`, 0 for x, 1 for y) of the vertices of `polygon` nearer
+/// it than `limit` that lie a whole number of `unit`s from it (to 1e-5 of a
+/// unit, as float positions keep them), in units.
+std::set<long> rows_near_the_junction(const Mesh& m, int polygon, int axis, double limit, double unit) {
+  std::set<long> rows;
+  for (std::size_t v = 0; v < m.vertex_count(); ++v) {
+    const double d = (axis == 0 ? m.positions[v].x : m.positions[v].y) / unit;
+    if (m.vertex_polygon[v] == polygon && d > 0 && d * unit < limit && std::abs(d - std::round(d)) < 1e-5)
+      rows.insert(std::lround(d));
+  }
+  return rows;
+}
+
+TEST(JunctionGrading, ARoomsCornerIsGradedWhereLightIsInterreflected) {
+  // A wall standing on the floor's edge (a room's corner): no light's
+  // occluder stands there, so no shadow traces a contact, yet the indirect
+  // light has the same logarithmic profile across the corner. With
+  // interreflection both polygons get rows at max_edge / 2, ..., / 32 from
+  // the line (the last two thin along it); without, none.
+  test::SceneBuilder b;
+  const int white = b.material("white", Rgb(0.7f));
+  const int lamp = b.material("lamp", Rgb(0.0f), Rgb(5.0f));
+  b.polygon(test::horizontal(0, 2, 0, 2, 0, true), white);             // floor, y = 0
+  b.quad({0, 0, 0}, {0, 1, 0}, {0, 1, 2}, {0, 0, 2}, white);            // wall x = 0, facing +x
+  b.polygon(test::horizontal(0.8, 1.2, 0.8, 1.2, 1.5, false), lamp);   // facing down
+  const Scene scene = b.build();
+  ASSERT_GT(scene.polygons[1].normal.x, 0.5);
+  const auto vis = build_scene_visibility(scene);
+  const PairTable pairs(scene);
+  MeshingOptions mo;
+  mo.max_edge = 0.32;
+  const double unit = mo.max_edge / 32;  // the finest row's distance
+  for (const bool interreflection : {false, true}) {
+    mo.interreflection = interreflection;
+    const DiscontinuityMesh dm = mesh_discontinuity(scene, *vis, pairs, mo);
+    const auto floor = rows_near_the_junction(dm.mesh, 0, 0, mo.max_edge * 0.6, unit);
+    const auto wall = rows_near_the_junction(dm.mesh, 1, 1, mo.max_edge * 0.6, unit);
+    for (const long k : {1L, 2L, 4L, 8L, 16L}) {  // max_edge / 32, / 16, / 8, / 4, / 2
+      EXPECT_EQ(floor.count(k), interreflection ? 1u : 0u) << "floor row at " << k << " / 32 of max_edge";
+      EXPECT_EQ(wall.count(k), interreflection ? 1u : 0u) << "wall row at " << k << " / 32 of max_edge";
+    }
+  }
+}
+
+}  // namespace
+}  // namespace penumbra
