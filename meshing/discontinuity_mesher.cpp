@@ -167,17 +167,19 @@ std::vector<std::array<Vec3, 2>> junction_edges(const ScenePolygon& p, const Sce
   return out;
 }
 
+Bounds3 segment_bounds(const std::array<Vec3, 2>& s) {
+  Bounds3 box;
+  box.extend(s[0]);
+  box.extend(s[1]);
+  return box;
+}
+
 /// Per polygon, a box tree over its lines (items: positions in its list).
 std::vector<BoxTree> line_trees(const std::vector<std::vector<std::array<Vec3, 2>>>& lines) {
   std::vector<BoxTree> out;
   for (const auto& list : lines) {
     std::vector<Bounds3> boxes;
-    for (const auto& [a, c] : list) {
-      Bounds3 box;
-      box.extend(a);
-      box.extend(c);
-      boxes.push_back(box);
-    }
+    for (const auto& line : list) boxes.push_back(segment_bounds(line));
     out.emplace_back(boxes);
   }
   return out;
@@ -188,9 +190,7 @@ std::vector<BoxTree> line_trees(const std::vector<std::vector<std::array<Vec3, 2
 /// junction's would only crowd.
 bool covered(const BoxTree& tree, const std::vector<std::array<Vec3, 2>>& lines, const std::array<Vec3, 2>& e,
              double tol) {
-  Bounds3 box;
-  box.extend(e[0]);
-  box.extend(e[1]);
+  const Bounds3 box = segment_bounds(e);
   bool found = false;
   tree.query([&](const Bounds3& b) { return b.overlaps(box, tol); },
              [&](int i) {

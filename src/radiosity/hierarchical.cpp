@@ -1630,7 +1630,6 @@ struct NearTerm {
   RgbD value;
 };
 
-
 /// Indirect irradiance at the point x (normal nrm) in `leaf`, from the
 /// links of the leaf and of its ancestors, with exact point factors. Where
 /// a link is partly blocked, the point casts its own rays (seeded by `id`):
@@ -1819,14 +1818,12 @@ void band_stencil(const Context& c, const Vec3& x, const Vec3& n, const Node& s,
   const double f = point_front_form_factor(x, n, t, c.normal(s));
   if (!(f > 0)) return;
   const bool far = distance(x, centre) > 4 * radius;
-  thread_local std::vector<Vec3> points;
-  points.clear();
-  if (far) points.push_back(centre);
-  else for (const Vec3& p : rule_points(t)) points.push_back(p);
-  for (const Vec3& p : points) {
-    const MeshField::Stencil st = c.direct.stencil(s.polygon, p);
+  const std::array<Vec3, 3> points = far ? std::array<Vec3, 3>{centre} : rule_points(t);
+  const std::size_t count = far ? 1 : 3;
+  for (std::size_t i = 0; i < count; ++i) {
+    const MeshField::Stencil st = c.direct.stencil(s.polygon, points[i]);
     for (std::size_t k = 0; k < 3; ++k)
-      if (st.w[k] > 0) row.push_back({st.v[k], float(scale * f / double(points.size()) * st.w[k])});
+      if (st.w[k] > 0) row.push_back({st.v[k], float(scale * f / double(count) * st.w[k])});
   }
 }
 
