@@ -476,11 +476,18 @@ TEST(Solver, EnclosedPartsOfElementsLoseNoLight) {
   // the elements' open parts at 16 cells an element, 0.50 %; with 64 cells
   // where the 16 disagree (an element astride an outline), 0.17 %; with a
   // coarse element's shadow rays drawn from its leaves, 0.21 % (the lamp's
-  // outline is cut by no plane: its leaves keep cells astride it).
-  const LitScene lit = run_mesh_stage(room_with_enclosures(), MeshCommandOptions{});
+  // outline is cut by no plane: its leaves keep cells astride it). The
+  // links take 16 rays here, not 4: with 4 the figure scatters over
+  // 0.001-0.0043 from one seed of the rays to another (a change in how
+  // points are drawn moves it anywhere in that range), with 16 over
+  // 0.0012-0.0030 (six seeds), so the test sees the bias more than the
+  // noise; the ratchet stands at the top of that range.
+  MeshCommandOptions options;
+  options.solver.visibility_samples = 16;
+  const LitScene lit = run_mesh_stage(room_with_enclosures(), options);
   const double escaped = lit.solve.escaped.mean() / lit.solve.emitted.mean();
   test::ratchet_at_most("closed room with a hung lamp and boxes on the floor, escaped / emitted power", escaped,
-                        0.0021, 1.25, 0.001);
+                        0.0030, 1.25, 0.001);
   EXPECT_GT(lit.pairs.partial, 0u);
 }
 

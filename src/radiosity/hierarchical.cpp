@@ -202,6 +202,8 @@ struct Node {
   /// The open area of its leaves (measure_open_area, after each linking
   /// round): where random points of the element go.
   double open_area = 0;
+  /// Its leaves: [leaf_begin, leaf_end) of Hierarchy::leaves (collect).
+  std::uint32_t leaf_begin = 0, leaf_end = 0;
 
   bool leaf() const { return !split_done.load(std::memory_order_acquire); }
   /// The fraction of its area that is open.
@@ -305,6 +307,17 @@ class MeshField {
   std::vector<MeshLocator> locators_;
 };
 
+/// The leaves in the hierarchy's order (a subtree's are contiguous) and
+/// the running sum of their open areas, so that a random leaf of an
+/// element, each as likely as its open area, is one binary search in a
+/// flat array. Descending by the children's open areas picks the same
+/// distribution, but each level is a cache miss on a large node: at 3,001
+/// box polygons the descent was a tenth of the run.
+struct OpenLeaves {
+  std::span<Node* const> leaves;
+  std::vector<double> cdf;  // cdf[i] = open area of leaves [0, i)
+};
+
 struct Context {
   const Scene& scene;
   const Visibility& vis;
@@ -336,6 +349,7 @@ struct Context {
   /// (each exchange it has is unoccluded, or nothing), and casts no ray.
   std::vector<bool> occludable{};
   std::vector<Frame> frames{};  // per polygon: the axes of radiosity slopes
+  OpenLeaves open{};            // where random points of elements go (index_open_leaves)
   std::atomic<std::size_t> nodes{0};
   int round = 0;  // of refinement
 
@@ -597,19 +611,17 @@ Vec3 random_point(const std::array<Vec3, 3>& t, Rng& rng) {
   return t[0] * (1 - su) + t[1] * (su * (1 - v)) + t[2] * (su * v);
 }
 
-/// A child of n, each as likely as its leaves' open area (their cells are
-/// finer than n's, and leaves are cut exactly at a footprint's edge); the
-/// first where none is open.
-const Node& open_child(const Node& n, Rng& rng) {
-  const auto kids = n.children();
-  double pick = rng.uniform() * n.open_area;
-  for (const auto& k : kids) {
-    if (pick < k->open_area) return *k;
-    pick -= k->open_area;
-  }
-  for (auto it = kids.rbegin(); it != kids.rend(); ++it)  // rounding: the last child with open area
-    if ((*it)->open_area > 0) return **it;
-  return *kids.front();
+/// A leaf of n, each as likely as its open area (leaves are cut exactly at
+/// a footprint's edge, their cells are finer than n's); the first where
+/// none is open.
+const Node& open_leaf(const OpenLeaves& open, const Node& n, Rng& rng) {
+  const auto b = std::ptrdiff_t(n.leaf_begin), e = std::ptrdiff_t(n.leaf_end);
+  const double lo = open.cdf[std::size_t(b)], hi = open.cdf[std::size_t(e)];
+  if (!(hi > lo)) return *open.leaves[std::size_t(b)];
+  // Below hi, so that rounding never lands on a closed leaf at the end.
+  const double x = std::min(lo + rng.uniform() * (hi - lo), std::nextafter(hi, lo));
+  const auto it = std::upper_bound(open.cdf.begin() + b + 1, open.cdf.begin() + e, x);
+  return *open.leaves[std::size_t(it - open.cdf.begin() - 1)];
 }
 
 /// A random point of n's open part (its open cells, each as likely: they
@@ -622,8 +634,8 @@ const Node& open_child(const Node& n, Rng& rng) {
 /// hold (a room of 3,001 box polygons: every link's transport from the
 /// floor 3 % short against Monte Carlo). An element with no open cell
 /// gives its centroid (its light is zero).
-Vec3 random_point(const Node& n, Rng& rng) {
-  if (!n.leaf()) return random_point(open_child(n, rng), rng);
+Vec3 random_point(const Context& c, const Node& element, Rng& rng) {
+  const Node& n = element.leaf() ? element : open_leaf(c.open, element, rng);
   if (n.open_cells == kAllOpen) return random_point(n.corner, rng);
   const int count = std::popcount(n.open_cells);
   if (count == 0) return n.centroid;
@@ -658,7 +670,7 @@ bool occludable(const Context& c, const Node& p, const Node& q, PairClass cls) {
 double visibility(const Context& c, const Node& p, const Node& q) {
   Rng rng(hash_ids(p.key, q.key, 0x715));
   return weighted_visibility(
-      c.vis, [&](Rng& r) { return random_point(p, r); }, c.normal(p), [&](Rng& r) { return random_point(q, r); },
+      c.vis, [&](Rng& r) { return random_point(c, p, r); }, c.normal(p), [&](Rng& r) { return random_point(c, q, r); },
       c.normal(q), c.opt.visibility_samples, rng);
 }
 
@@ -793,11 +805,20 @@ struct Hierarchy {
   void collect() {
     all.clear();
     leaves.clear();
-    for (auto& r : roots) visit(*r, [&](Node& n) { all.push_back(&n); });
+    for (auto& r : roots) index(*r);
     if (all.size() > std::numeric_limits<std::uint32_t>::max()) throw RunError("too many elements to index");
-    for (std::size_t i = 0; i < all.size(); ++i) all[i]->id = std::uint32_t(i);
-    for (Node* n : all)
-      if (n->leaf()) leaves.push_back(n);
+  }
+
+ private:
+  /// n and its subtree in depth-first order, each element's leaves a
+  /// contiguous run of `leaves`.
+  void index(Node& n) {
+    n.id = std::uint32_t(all.size());
+    all.push_back(&n);
+    n.leaf_begin = std::uint32_t(leaves.size());
+    if (n.leaf()) leaves.push_back(&n);
+    for (auto& k : n.children()) index(*k);
+    n.leaf_end = std::uint32_t(leaves.size());
   }
 };
 
@@ -1295,7 +1316,7 @@ SurfacePoint sample_cluster(const Context& c, const Cluster& q, Rng& rng) {
   const double pick = rng.uniform() * q.cdf.back();
   const std::size_t i = std::min(q.members.size() - 1,
                                  std::size_t(std::upper_bound(q.cdf.begin(), q.cdf.end(), pick) - q.cdf.begin()));
-  return {random_point(*q.members[i], rng), c.normal(*q.members[i])};
+  return {random_point(c, *q.members[i], rng), c.normal(*q.members[i])};
 }
 
 /// Kernel-weighted visibility between p and the surfaces of q (its members
@@ -1309,7 +1330,7 @@ double cluster_visibility(const Context& c, const Node& p, const Cluster& q) {
   if (open || !c.pairs.capsule_may_block(-1, p.polygon, p.centroid, q.centre, p.radius + q.radius)) return 1.0;
   Rng rng(hash_ids(p.key, q.key, 0xc1a5));
   return weighted_visibility(
-      c.vis, [&](Rng& r) { return random_point(p, r); }, c.normal(p), [&](Rng& r) { return sample_cluster(c, q, r); },
+      c.vis, [&](Rng& r) { return random_point(c, p, r); }, c.normal(p), [&](Rng& r) { return sample_cluster(c, q, r); },
       Vec3{}, c.opt.visibility_samples, rng);
 }
 
@@ -1413,12 +1434,20 @@ double measure_open_area(Node& n) {
   return n.open_area = sum;
 }
 
+/// The leaves' open areas and their running sum (OpenLeaves), once the
+/// round's refinement is done: random points of elements come from them.
+void index_open_leaves(Context& c, Hierarchy& h) {
+  tbb::parallel_for(std::size_t(0), h.roots.size(), [&](std::size_t r) { measure_open_area(*h.roots[r]); });
+  c.open.leaves = h.leaves;
+  c.open.cdf.assign(1, 0.0);
+  for (const Node* n : h.leaves) c.open.cdf.push_back(c.open.cdf.back() + n->open_area);
+}
+
 /// The visibility of the links this round made (kPending), once its
 /// hierarchy is complete: random points of an element then come from its
 /// leaves (random_point), and each link's rays are the same whatever the
 /// threads did first. Nothing in the refinement reads a visibility.
 void measure_visibility(const Context& c, Hierarchy& h) {
-  tbb::parallel_for(std::size_t(0), h.roots.size(), [&](std::size_t r) { measure_open_area(*h.roots[r]); });
   Progress progress(fmt::format("hierarchical link visibility (round {})", c.round + 1), h.all.size());
   tbb::parallel_for(std::size_t(0), h.all.size(), [&](std::size_t i) {
     Node& p = *h.all[i];
@@ -1455,6 +1484,7 @@ void link(Context& c, Hierarchy& h) {
     h.all[i]->links.shrink_to_fit();
     h.all[i]->cluster_links.shrink_to_fit();
   });
+  index_open_leaves(c, h);
   measure_visibility(c, h);
   flatten(c, h);
   if (log_level() >= LogLevel::debug) {
@@ -1604,7 +1634,7 @@ RgbD visible_sum(const Context& c, const Vec3& x, const Vec3& n, std::span<const
       continue;
     }
     Rng rng(hash_ids(id, t.source->key, 0x7e47));
-    estimate.push_back(batch.add([&](Rng&) { return x; }, n, [&](Rng& r) { return random_point(*t.source, r); },
+    estimate.push_back(batch.add([&](Rng&) { return x; }, n, [&](Rng& r) { return random_point(c, *t.source, r); },
                                  c.normal(*t.source), rays[i], rng));
   }
   batch.trace(c.vis);
@@ -1795,8 +1825,37 @@ struct BandEntry {
   float weight;
 };
 
+/// The weights of one display vertex's row summed by the vertex they weigh
+/// as they come (a leaf's pieces read the same few display triangles: a
+/// room of 3,001 box polygons held 2 GB of entries unmerged), through a
+/// slot per display vertex, so that no sort is needed (sorting the rows
+/// was a fifth of the band's time there).
+class RowSum {
+ public:
+  void add(std::uint32_t v, double w) {
+    if (v >= slot_.size()) slot_.resize(std::size_t(v) + 1, -1);
+    if (slot_[v] < 0) {
+      slot_[v] = std::int32_t(row_.size());
+      row_.push_back({v, 0.0f});
+    }
+    row_[std::size_t(slot_[v])].weight += float(w);
+  }
+  /// The row at its exact size, in the order its vertices first came; the
+  /// sum starts again empty.
+  std::vector<BandEntry> take() {
+    for (const BandEntry& e : row_) slot_[e.vertex] = -1;
+    std::vector<BandEntry> out(row_.begin(), row_.end());
+    row_.clear();
+    return out;
+  }
+
+ private:
+  std::vector<std::int32_t> slot_;  // per display vertex: its place in row_, or -1
+  std::vector<BandEntry> row_;
+};
+
 /// What a source leaf s sends the point x (normal n) over the triangle t
-/// of it, as weights on the display mesh's R (appended to `row`, each times
+/// of it, as weights on the display mesh's R (added to `row`, each times
 /// `scale`): t is quartered where x is nearer its centroid than kNearRadii
 /// of its radii, `depth` times at most, and each piece sends its exact
 /// factor times its R by the three-point rule (by its centroid alone beyond
@@ -1805,7 +1864,7 @@ struct BandEntry {
 /// contact line most of what a point receives comes from within its own
 /// distance of the line, where the partner's R varies fastest.
 void band_stencil(const Context& c, const Vec3& x, const Vec3& n, const Node& s, const Tri& t, int depth,
-                  double scale, std::vector<BandEntry>& row) {
+                  double scale, RowSum& row) {
   const Vec3 centre = (t[0] + t[1] + t[2]) / 3.0;
   double radius = 0;
   for (const Vec3& v : t) radius = std::max(radius, distance(v, centre));
@@ -1823,21 +1882,8 @@ void band_stencil(const Context& c, const Vec3& x, const Vec3& n, const Node& s,
   for (std::size_t i = 0; i < count; ++i) {
     const MeshField::Stencil st = c.direct.stencil(s.polygon, points[i]);
     for (std::size_t k = 0; k < 3; ++k)
-      if (st.w[k] > 0) row.push_back({st.v[k], float(scale * f / double(count) * st.w[k])});
+      if (st.w[k] > 0) row.add(st.v[k], scale * f / double(count) * st.w[k]);
   }
-}
-
-/// Sums the entries of `row` that weigh the same vertex (a leaf's pieces
-/// read the same few display triangles: a room of 3,001 box polygons held
-/// 2 GB of entries before), in vertex order, at their exact size.
-void merge_by_vertex(std::vector<BandEntry>& row) {
-  std::sort(row.begin(), row.end(), [](const BandEntry& a, const BandEntry& b) { return a.vertex < b.vertex; });
-  std::size_t out = 0;
-  for (std::size_t i = 0; i < row.size(); ++i)
-    if (out > 0 && row[out - 1].vertex == row[i].vertex) row[out - 1].weight += row[i].weight;
-    else row[out++] = row[i];
-  row.resize(out);
-  row.shrink_to_fit();
 }
 
 /// The quarterings of a near source leaf (band_stencil), where the point is
@@ -1880,12 +1926,13 @@ void resolve_contact_band(const Context& c, const Mesh& mesh, const std::vector<
     const std::size_t v = near[starts[r]].vertex;
     const Vec3& nrm = c.scene.polygons[std::size_t(mesh.vertex_polygon[v])].normal;
     base[r] = indirect[v];
+    thread_local RowSum row;
     for (std::size_t i = starts[r]; i < starts[r + 1]; ++i) {
       const NearTerm& t = near[i];
       base[r] -= t.value * double(t.visibility);
-      band_stencil(c, t.x, nrm, *t.source, t.source->corner, kNearDepth, double(t.visibility), rows[r]);
+      band_stencil(c, t.x, nrm, *t.source, t.source->corner, kNearDepth, double(t.visibility), row);
     }
-    merge_by_vertex(rows[r]);
+    rows[r] = row.take();
     progress.advance();
   });
   progress.done();
