@@ -152,9 +152,11 @@ TEST(ContactLight, TheCornellShortBlocksFootAgainstThePathTracer) {
   // 0.214 and 0.326 then (the rows along the line 14-21 % too bright), 0.069
   // and 0.136 with the contact band, which takes the light of leaves beside
   // a point from the partner's display mesh (the band along the line 3-7 %
-  // bright).
-  test::ratchet_at_most("Cornell short block's foot, worst row against the path tracer", row, 0.069, 1.15, 0.05);
-  test::ratchet_at_most("Cornell short block's foot, worst 8 x 8 block against the path tracer", block.relative, 0.136,
+  // bright). Both figures scatter with the seed of the links' shadow rays
+  // (4 a link): over four seeds 0.064-0.079 and 0.131-0.150, so the
+  // ratchets stand at the top of that range.
+  test::ratchet_at_most("Cornell short block's foot, worst row against the path tracer", row, 0.079, 1.15, 0.05);
+  test::ratchet_at_most("Cornell short block's foot, worst 8 x 8 block against the path tracer", block.relative, 0.150,
                         1.15, 0.05);
 }
 
