@@ -25,6 +25,7 @@ enum class EventType : std::uint8_t {
   ve,       // light vertex x occluder edge
   ev,       // occluder vertex x light edge
   contact,  // occluder edge lying in the receiver's plane
+  eee,      // light edge x two occluder edges (a ruled quadric: its trace is a polyline)
 };
 
 /// One shadow boundary segment on a receiver polygon, in world coordinates
@@ -51,14 +52,18 @@ struct EventOptions {
   bool trim = true;
   /// Bisection steps when locating where a trimmed segment starts or ends.
   int trim_bisections = 24;
-  /// Samples along a segment when looking for hidden parts.
+  /// Samples along a segment when looking for hidden parts (twice as many
+  /// along a light edge for EEE surfaces).
   int trim_samples = 16;
+  /// Trace EEE surfaces (two occluder edges and a light edge). Off by
+  /// default: they cost more vertices than they save (the README's figures).
+  bool eee = false;
 };
 
 /// All extremal VE and EV critical surfaces between `light` and the
-/// `occluders`, plus contact edges, intersected with the plane of `receiver`,
-/// clipped to the receiver polygon and (optionally) trimmed by visibility.
-/// EEE events are not enumerated (counted as skipped by the caller).
+/// `occluders`, plus contact edges and (optionally) EEE surfaces, intersected
+/// with the plane of `receiver`, clipped to the receiver polygon and
+/// (optionally) trimmed by visibility.
 std::vector<TracedSegment> trace_events(const Scene& scene, int light, int receiver,
                                         std::span<const int> occluders, const Visibility& vis,
                                         const EventOptions& options = {});

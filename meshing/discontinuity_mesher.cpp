@@ -46,7 +46,10 @@ void trace_all(const Scene& scene, const Visibility& vis, const std::vector<Pair
   for (std::size_t k = 0; k < jobs.size(); ++k) {  // serial: order independent of threads
     auto& dst = out.traces[std::size_t(jobs[k].receiver)];
     dst.insert(dst.end(), per_job[k].begin(), per_job[k].end());
-    for (const auto& s : per_job[k]) ++out.stats.traced[int(s.kind)];
+    for (const auto& s : per_job[k]) {
+      ++out.stats.traced[int(s.kind)];
+      out.stats.eee += s.type == EventType::eee;
+    }
     out.stats.eee_candidate_pairs += jobs[k].occluders->size() >= 2;
   }
   out.stats.pairs_traced = jobs.size();

@@ -3,17 +3,20 @@
 // Heckbert 1992 ("Discontinuity meshing for radiosity"), Lischinski, Tampieri &
 // Greenberg 1992 ("Discontinuity meshing for accurate radiosity") and Drettakis
 // & Fiume 1994 ("A fast shadow algorithm for area light sources using
-// backprojection"). Plain double geometry: the arrangement that consumes the
-// segments is exact, this file only has to find them. EEE events are not
-// enumerated.
+// backprojection"), and the EEE surfaces of two occluder edges and a light
+// edge, traced as polylines. Plain double geometry: the arrangement that
+// consumes the segments is exact, this file only has to find them.
 //
 // Lights are assumed convex (scene lights are quads and triangles): a light
 // vertex is extremal when the whole light lies on one side of its wedge.
 #include <algorithm>
+#include <array>
+#include <functional>
 #include <map>
 #include <numeric>
 #include <optional>
 
+#include "geometry/box_tree.h"
 #include "meshing/discontinuity.h"
 #include "meshing/events_internal.h"
 #include "scene/scene.h"
@@ -409,6 +412,180 @@ std::vector<Piece> trim(const Event& ev, const Visibility& vis, const EventOptio
   return out;
 }
 
+// ---- EEE surfaces -----------------------------------------------------------------
+
+/// One line of an EEE critical surface (Teller 1992, "Computing the antipenumbra of an area light
+/// source", SIGGRAPH '92; Drettakis & Fiume 1994): from a point l of a light edge through two
+/// occluder edges, met at q1 and then q2, to x on the receiver's plane. The lines meeting three
+/// skew lines rule a quadric, so the surface's trace on the receiver is a conic.
+struct EeeLine {
+  Vec3 l, q1, q2, x;
+};
+
+/// The EEE line from l meeting the edge e1 and then the edge e2, and going on to the receiver's
+/// plane: the plane through l and e1 cuts e2's line at q2, and the line l q2 crosses e1's line in
+/// that plane at q1. None where it misses either segment, meets them in the other order or turns
+/// away from the receiver.
+std::optional<EeeLine> eee_line(const Context& c, const Vec3& l, const TopoEdge& e1, const TopoEdge& e2) {
+  const Vec3 &a1 = c.topo.points[std::size_t(e1.a)], &b1 = c.topo.points[std::size_t(e1.b)];
+  const Vec3 &a2 = c.topo.points[std::size_t(e2.a)], &b2 = c.topo.points[std::size_t(e2.b)];
+  const Vec3 n = cross(a1 - l, b1 - l);
+  const double along = dot(n, b2 - a2);
+  // Below this e2 runs in the plane (or parallel to it): no single line, and
+  // the divisions lose every digit.
+  constexpr double kParallel = 1e-12;
+  if (!(std::abs(along) > kParallel * length(n) * length(b2 - a2))) return std::nullopt;
+  const double s2 = dot(n, l - a2) / along;
+  if (s2 < 0 || s2 > 1) return std::nullopt;
+  const Vec3 q2 = a2 + (b2 - a2) * s2, d = q2 - l;
+  const double across = dot(cross(b1 - a1, d), n);
+  if (!(std::abs(across) > kParallel * length(b1 - a1) * length(d) * length(n))) return std::nullopt;
+  const double s1 = dot(cross(l - a1, d), n) / across;
+  if (s1 < 0 || s1 > 1) return std::nullopt;
+  const Vec3 q1 = a1 + (b1 - a1) * s1;
+  const double u1 = dot(q1 - l, d) / dot(d, d), toward = dot(c.receiver_plane.normal, d);
+  if (!(u1 > 0 && u1 < 1) || !(toward < 0)) return std::nullopt;
+  const double ux = -c.receiver_plane.signed_distance(l) / toward;
+  if (!(ux > 1)) return std::nullopt;
+  return EeeLine{l, q1, q2, l + d * ux};
+}
+
+/// The line grazes both occluders: each edge is a silhouette seen within the plane through the
+/// line and that edge (else the line passes into the occluder there, and nothing changes on it).
+bool eee_critical(const Context& c, const EeeLine& k, const TopoEdge& e1, const TopoEdge& e2) {
+  for (const TopoEdge* e : {&e1, &e2}) {
+    Vec3 m;
+    if (!events::wedge_normal(k.l, c.topo.points[std::size_t(e->a)], c.topo.points[std::size_t(e->b)], c.tol, m) ||
+        !silhouette(*e, m, c.tol))
+      return false;
+  }
+  return true;
+}
+
+/// The EEE line reaches the receiver unblocked but at its two occluder edges: its three parts
+/// each stop `step` short of them, as line_clear's halves do (nudge_step, with the faces of both
+/// edges).
+bool eee_clear(const Visibility& vis, const EeeLine& k, const TopoEdge& e1, const TopoEdge& e2) {
+  const Vec3 d = normalize(k.x - k.l);
+  double s = 1;
+  for (const TopoEdge* e : {&e1, &e2})
+    for (const Incidence& f : e->faces) s = std::min(s, std::abs(dot(f.normal, d)));
+  const double step = 4 * vis.epsilon() / std::max(s, 1.0 / 64);
+  const std::array<Vec3, 4> from{k.l, k.q1 + d * step, k.q2 + d * step, k.x};
+  const std::array<Vec3, 4> to{k.q1 - d * step, k.q2 - d * step, k.x, k.x};
+  for (std::size_t i = 0; i < 3; ++i)
+    if (dot(to[i] - from[i], d) > 0 && vis.occluded(from[i], to[i])) return false;
+  return true;
+}
+
+/// An edge that some point of the light sees as a silhouette: one face along it faces the point
+/// and another faces away, or it bounds an open surface. The sides are linear in the point, so
+/// the light's corners decide for the whole (convex) light.
+bool silhouette_from_light(const Context& c, const TopoEdge& e) {
+  if (e.faces.size() < 2) return true;
+  const Vec3& a = c.topo.points[std::size_t(e.a)];
+  for (const Vec3& v : c.light_poly) {
+    Sides s;
+    for (const Incidence& f : e.faces) s.add(dot(f.normal, v - a), c.tol);
+    if (s.pos && s.neg) return true;
+  }
+  return false;
+}
+
+/// Where an EEE line through e meets everything beyond e: the box of e and its shadows cast from
+/// the light's corners onto the receiver's plane (each point's shadow from the convex light is
+/// the convex hull of its shadows from the corners); the receiver's whole box where a corner does
+/// not cast e onto the plane.
+Bounds3 beyond_box(const Context& c, const TopoEdge& e) {
+  Bounds3 box;
+  for (const int end : {e.a, e.b}) {
+    const Vec3& p = c.topo.points[std::size_t(end)];
+    box.extend(p);
+    for (const Vec3& v : c.light_poly) {
+      const double hv = c.receiver_plane.signed_distance(v), hp = c.receiver_plane.signed_distance(p);
+      if (!(hv > hp && hp > 0)) return c.scene.polygons[std::size_t(c.receiver)].bounds;
+      box.extend(v + (p - v) * (hv / (hv - hp)));
+    }
+  }
+  return box;
+}
+
+double distance_to_segment(const Vec3& p, const Vec3& a, const Vec3& b) {
+  const Vec3 d = b - a;
+  const double dd = dot(d, d);
+  return distance(p, dd > 0 ? a + d * std::clamp(dot(p - a, d) / dd, 0.0, 1.0) : a);
+}
+
+/// The trace of one EEE surface between t0 and t1 along the light edge [l0, l1], as a polyline
+/// whose chords stray at most `error` from the conic (each chord split at its middle parameter
+/// until its middle point is that close, 2^10 chords at most), clipped to the receiver.
+void eee_polyline(const Context& c, const std::function<std::optional<EeeLine>(double)>& at, double t0,
+                  const Vec3& x0, double t1, const Vec3& x1, double error, int depth, std::vector<Piece>& out) {
+  constexpr int kMostSplits = 10;
+  const double tm = 0.5 * (t0 + t1);
+  const std::optional<EeeLine> m = at(tm);
+  if (m && depth < kMostSplits && (depth == 0 || distance_to_segment(m->x, x0, x1) > error)) {
+    eee_polyline(c, at, t0, x0, tm, m->x, error, depth + 1, out);
+    eee_polyline(c, at, tm, m->x, t1, x1, error, depth + 1, out);
+    return;
+  }
+  for (const Piece& p : c.clip.clip_segment(x0, x1)) out.push_back(p);
+}
+
+/// The EEE surface of the light edge j and the occluder edges e1 (nearer the light) and e2:
+/// where along the light edge its lines exist, graze both occluders and (with trimming) reach the
+/// receiver, each run traced as a polyline within 1e-4 of the receiver's size. A surface
+/// spanning less than 1/(2 trim_samples) of the light edge can be missed.
+void add_eee(const Context& c, std::size_t j, int e1, int e2, const Visibility& vis, const EventOptions& opt,
+             std::vector<TracedSegment>& out) {
+  const Vec3& l0 = c.light_poly[j];
+  const Vec3& l1 = c.light_poly[(j + 1) % c.light_poly.size()];
+  const TopoEdge &f1 = c.topo.edges[std::size_t(e1)], &f2 = c.topo.edges[std::size_t(e2)];
+  const std::function<std::optional<EeeLine>(double)> at = [&](double t) -> std::optional<EeeLine> {
+    const std::optional<EeeLine> k = eee_line(c, lerp(l0, l1, t), f1, f2);
+    if (!k || !eee_critical(c, *k, f1, f2) || (opt.trim && !eee_clear(vis, *k, f1, f2))) return std::nullopt;
+    return k;
+  };
+  const double error = 1e-4 * length(c.scene.polygons[std::size_t(c.receiver)].bounds.diagonal());
+  std::vector<Piece> pieces;
+  for (const auto& [t0, t1] :
+       events::visible_intervals([&](double t) { return at(t).has_value(); }, 2 * opt.trim_samples, opt.trim_bisections)) {
+    const std::optional<EeeLine> a = at(t0), b = at(t1);
+    if (a && b) eee_polyline(c, at, t0, a->x, t1, b->x, error, 0, pieces);
+  }
+  for (const Piece& p : pieces)
+    if (distance(p.a, p.b) > c.tol)
+      out.push_back({p.a, p.b, DiscontinuityKind::d2, EventType::eee, c.light, c.receiver, f2.faces[0].polygon});
+}
+
+/// Every EEE surface of the pair: a light edge and two silhouette edges that do not meet, the
+/// second in the box beyond the first (beyond_box, by a box tree over the edges).
+void add_eee_surfaces(const Context& c, const Visibility& vis, const EventOptions& opt,
+                      std::vector<TracedSegment>& out) {
+  std::vector<int> edges;
+  for (std::size_t e = 0; e < c.topo.edges.size(); ++e)
+    if (!contact_edge(c, c.topo.edges[e]) && silhouette_from_light(c, c.topo.edges[e])) edges.push_back(int(e));
+  std::vector<Bounds3> boxes;
+  for (int e : edges) {
+    Bounds3 b;
+    b.extend(c.topo.points[std::size_t(c.topo.edges[std::size_t(e)].a)]);
+    b.extend(c.topo.points[std::size_t(c.topo.edges[std::size_t(e)].b)]);
+    boxes.push_back(b);
+  }
+  const BoxTree tree(boxes);
+  for (int e1 : edges) {
+    const TopoEdge& f1 = c.topo.edges[std::size_t(e1)];
+    const Bounds3 beyond = beyond_box(c, f1);
+    tree.query([&](const Bounds3& b) { return b.overlaps(beyond, c.tol); }, [&](int k) {
+      const int e2 = edges[std::size_t(k)];
+      const TopoEdge& f2 = c.topo.edges[std::size_t(e2)];
+      if (e2 != e1 && f2.a != f1.a && f2.a != f1.b && f2.b != f1.a && f2.b != f1.b)
+        for (std::size_t j = 0; j < c.light_poly.size(); ++j) add_eee(c, j, e1, e2, vis, opt, out);
+      return true;
+    });
+  }
+}
+
 // ---- Output ---------------------------------------------------------------------
 
 /// Union of the collinear pieces of one D1 surface: its VE wedges (from both
@@ -493,6 +670,7 @@ std::vector<TracedSegment> trace_events(const Scene& scene, int light, int recei
   if (!c) return out;
   add_contacts(*c, out);
   emit(*c, enumerate_events(*c), vis, options, out);
+  if (options.eee) add_eee_surfaces(*c, vis, options, out);
   return out;
 }
 

@@ -82,8 +82,8 @@ struct DiscontinuityStats {
   std::size_t arrangement_vertices = 0, arrangement_faces = 0;
   std::size_t pairs_traced = 0;
   /// Partial pairs with two or more occluders: where EEE events can occur.
-  /// EEE events are skipped (not traced); this counts where that matters.
   std::size_t eee_candidate_pairs = 0;
+  std::size_t eee = 0;  // traced EEE segments (also counted in traced[2])
   double events_s = 0, arrangement_s = 0, triangulation_s = 0;
 };
 

@@ -283,6 +283,43 @@ TEST_P(BudgetScenes, FarBelowUniformConformingAndExactAtVertices) {
 INSTANTIATE_TEST_SUITE_P(Shadows, BudgetScenes, ::testing::ValuesIn(kBudgetScenes),
                          [](const auto& info) { return std::string(info.param.name); });
 
+TEST(EeeSurfaces, WhatTheyBuyOnTwoOverlappingOccluders) {
+  // Two stacked squares whose shadows overlap: the EEE surfaces (an edge of
+  // each square and a light edge) traced as polylines (--eee) against the
+  // default, which leaves them out. Without adaptive refinement they lower
+  // the penumbra error (0.00490 -> 0.00412 when measured) for half again
+  // the vertices (1,008 -> 1,526): the polylines meet the wedges' traces at
+  // small angles, where the Delaunay refinement adds points. At an equal
+  // budget they cost more than they give (penumbra L1 at 2,000 vertices
+  // 0.00102 without, 0.00130 with), which is why they are off by default.
+  // Either way the mesh stays a conforming partition with no T-vertices.
+  const Scene s = load_obj(test::source_path("scenes/two_occluders.obj"));
+  TempDir dir;
+  auto run = [&](bool eee, std::size_t vertices, int adaptive) {
+    MeshCommandOptions o = budget(vertices);
+    o.eee_events = eee;
+    o.adaptive_passes = adaptive;
+    const auto [lit, read] = budget_run(s, o, dir);
+    if (eee) {
+      EXPECT_GT(lit.discontinuities.eee, 0u);
+      test::expect_valid_partition(s, lit.mesh, "two_occluders --eee", {s.size() * 1e-9, 1e-9, 0});
+      EXPECT_EQ(test::count_t_vertices(s, lit.mesh, 1e-9 * s.size()), 0u);
+    } else {
+      EXPECT_EQ(lit.discontinuities.eee, 0u);
+    }
+    const Evaluation e = evaluate_lit_mesh(s, read, "t.ply", points(20000));
+    std::cout << "[ figures  ] two_occluders" << (eee ? " --eee" : "") << " --adaptive " << adaptive
+              << " --vertices " << vertices << ": " << read.vertex_count() << " vertices, penumbra L1 "
+              << e.penumbra.l1 << "\n";
+    return e.penumbra.l1;
+  };
+  const double with = run(true, 0, 0), without = run(false, 0, 0);
+  EXPECT_LT(with, 0.9 * without) << "the EEE traces must resolve part of the overlapping penumbra";
+  const double with_budget = run(true, 2000, 2), without_budget = run(false, 2000, 2);
+  test::ratchet_at_most("two_occluders at 2,000 vertices: penumbra L1 with EEE / without", with_budget / without_budget,
+                        1.28, 1.15, 1.0);
+}
+
 TEST(VertexBudget, CornellBoxDirectLightWithinOnePercentL2At5000Vertices) {
   // The target: relative L2 (RMS error over the mean exact B) within 1 %
   // overall and 2 % in the penumbra with at most 5,000 vertices; a uniform

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <functional>
 #include <map>
@@ -627,6 +628,84 @@ TEST(EventsScene, CornellBoxPairsAreValid) {
   EXPECT_GT(pairs, 0);
   EXPECT_GT(counts[2], 0);
   EXPECT_EQ(counts[0], 8);  // the blocks' bottom edges (measured: 42 D2, no D1)
+}
+
+// ---- EEE surfaces -------------------------------------------------------------------------
+
+/// Closest distance between the segments [p0, p1] and [q0, q1] (clamped
+/// parameters, Lumelsky 1985's case analysis reduced to projections).
+double segments_distance(const Vec3& p0, const Vec3& p1, const Vec3& q0, const Vec3& q1) {
+  const Vec3 d1 = p1 - p0, d2 = q1 - q0, r = p0 - q0;
+  const double a = dot(d1, d1), e = dot(d2, d2), f = dot(d2, r), c = dot(d1, r), b = dot(d1, d2);
+  const double den = a * e - b * b;
+  double s = den > 1e-18 * a * e ? std::clamp((b * f - c * e) / den, 0.0, 1.0) : 0.0;
+  double t = std::clamp((b * s + f) / e, 0.0, 1.0);
+  s = std::clamp((b * t - c) / a, 0.0, 1.0);
+  return distance(p0 + d1 * s, q0 + d2 * t);
+}
+
+std::vector<std::array<Vec3, 2>> edges_of(const ScenePolygon& p) {
+  std::vector<std::array<Vec3, 2>> out;
+  for (std::size_t i = 0; i < p.vertices.size(); ++i) out.push_back({p.vertices[i], p.vertices[(i + 1) % p.vertices.size()]});
+  return out;
+}
+
+/// Whether some line through the receiver point x meets an edge of the light
+/// and two edges of the occluders, within tol: brute force from x (the plane
+/// through x and one occluder edge cuts the light edge's line at l, and the
+/// segment [x, l] must pass within tol of both occluder edges), independent
+/// of the tracer's parametrisation along the light edge.
+bool on_an_eee_line(const Scene& scene, int light, const std::vector<int>& occluders, const Vec3& x, double tol) {
+  std::vector<std::array<Vec3, 2>> occ;
+  for (int o : occluders)
+    for (const auto& e : edges_of(scene.polygons[std::size_t(o)])) occ.push_back(e);
+  for (const auto& [p0, p1] : edges_of(scene.polygons[std::size_t(light)]))
+    for (std::size_t i = 0; i < occ.size(); ++i) {
+      const Vec3 n = cross(occ[i][0] - x, occ[i][1] - x);
+      const double along = dot(n, p1 - p0);
+      if (std::abs(along) < 1e-12 * length(n) * length(p1 - p0)) continue;
+      const double t = dot(n, x - p0) / along;
+      if (t < -1e-9 || t > 1 + 1e-9) continue;
+      const Vec3 l = p0 + (p1 - p0) * t;
+      if (segments_distance(x, l, occ[i][0], occ[i][1]) > tol) continue;
+      for (std::size_t j = 0; j < occ.size(); ++j)
+        if (j != i && segments_distance(x, l, occ[j][0], occ[j][1]) <= tol) return true;
+    }
+  return false;
+}
+
+TEST(EventsEee, TwoStackedSquaresGiveConicTracesOnLinesThroughThreeEdges) {
+  // Two squares at different heights under a square light, their shadows
+  // overlapping (scenes/two_occluders.obj): EEE surfaces exist there (a line
+  // grazing an edge of each square and an edge of the light). Every point
+  // the tracer puts on one (its polylines' ends) must lie on such a line,
+  // found here by brute force from the point itself; each chord's middle
+  // within the stated error (1e-4 of the receiver's size) of one; and by
+  // default (EEE left out) none is traced.
+  const Scene scene = load_obj(test::source_path("scenes/two_occluders.obj"));
+  const auto vis = build_scene_visibility(scene);
+  const int light = scene.lights.at(0), floor = 0;
+  std::vector<int> occ;
+  ASSERT_EQ(classify_pair(scene, light, floor, &occ), PairClass::partial);
+  EventOptions with;
+  with.eee = true;
+  const auto segs = trace_events(scene, light, floor, occ, *vis, with);
+  expect_valid(scene, segs, light, floor, occ);
+  const double size = length(scene.polygons[std::size_t(floor)].bounds.diagonal());
+  int eee = 0;
+  for (const TracedSegment& s : segs) {
+    if (s.type != EventType::eee) continue;
+    ++eee;
+    EXPECT_EQ(s.kind, DiscontinuityKind::d2);
+    EXPECT_TRUE(on_an_eee_line(scene, light, occ, s.a, 1e-7 * size)) << s.a;
+    EXPECT_TRUE(on_an_eee_line(scene, light, occ, s.b, 1e-7 * size)) << s.b;
+    EXPECT_TRUE(on_an_eee_line(scene, light, occ, lerp(s.a, s.b, 0.5), 2e-4 * size)) << lerp(s.a, s.b, 0.5);
+  }
+  std::printf("[ figures  ] %d EEE segments of %zu on the floor\n", eee, segs.size());
+  EXPECT_GE(eee, 4);
+  const auto none = trace_events(scene, light, floor, occ, *vis);
+  EXPECT_EQ(std::count_if(none.begin(), none.end(), [](const TracedSegment& s) { return s.type == EventType::eee; }), 0);
+  EXPECT_EQ(none.size() + std::size_t(eee), segs.size());
 }
 
 // ---- the order of the discontinuities, measured -----------------------------------------

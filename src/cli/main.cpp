@@ -37,6 +37,7 @@ struct MeshCli {
   std::string mesh = "discontinuity";
   std::string direct = "exact";
   bool no_trim = false;
+  bool eee = false;
   bool stats = false;
   std::string solver = "hierarchical";
   MeshCommandOptions opt;
@@ -91,6 +92,9 @@ void add_mesh_options(CLI::App& app, MeshCli& m) {
   app.add_option("--direct", m.direct, "direct light where occluded: exact (backprojection) or sampled (rays)")
       ->check(CLI::IsMember({"exact", "sampled"}));
   app.add_flag("--no-trim", m.no_trim, "keep critical surfaces untrimmed by visibility");
+  app.add_flag("--eee", m.eee,
+               "also trace EEE surfaces (two occluder edges and a light edge) as polylines; off by default: "
+               "they cost more vertices than they save");
   app.add_option("--adaptive", m.opt.adaptive_passes,
                  "passes of error-driven refinement of the discontinuity mesh (default 2; 0: none)")
       ->check(CLI::Range(0, 16));
@@ -131,6 +135,7 @@ MeshCommandOptions finish(MeshCli& m) {
                                                   : SolverMethod::hierarchical;
   m.opt.direct_method = m.direct == "sampled" ? DirectMethod::sampled : DirectMethod::exact;
   m.opt.trim_events = !m.no_trim;
+  m.opt.eee_events = m.eee;
   return m.opt;
 }
 
@@ -161,13 +166,13 @@ void print_stats(const LitScene& lit) {
   std::fprintf(stderr,
                "penumbra stats: mesh %s (max edge %.6g), direct %s\n"
                "  pairs: %zu total, %zu culled, %zu unoccluded, %zu partial, %zu umbra\n"
-               "  traced segments: d0 %zu, d1 %zu, d2 %zu (EEE skipped; %zu pairs with 2+ occluders)\n"
+               "  traced segments: d0 %zu, d1 %zu, d2 %zu (of them EEE %zu; %zu pairs with 2+ occluders)\n"
                "  arrangement: %zu vertices, %zu faces, edges d0 %zu d1 %zu d2 %zu\n"
                "  mesh: %zu vertices, %zu triangles (%d adaptive passes, %zu points); rays %llu\n"
                "  seconds: events %.3f, arrangement %.3f, triangulation %.3f, mesh %.3f, direct %.3f, solve %.3f\n"
                "  solver: %s, %d iterations, residual %.3g\n",
                lit.mesh_method.c_str(), lit.max_edge, lit.direct_method.c_str(), p.total, p.culled,
-               p.unoccluded, p.partial, p.umbra, d.traced[0], d.traced[1], d.traced[2], d.eee_candidate_pairs,
+               p.unoccluded, p.partial, p.umbra, d.traced[0], d.traced[1], d.traced[2], d.eee, d.eee_candidate_pairs,
                d.arrangement_vertices, d.arrangement_faces, d.arrangement_edges[0], d.arrangement_edges[1],
                d.arrangement_edges[2], lit.mesh.vertex_count(), lit.mesh.triangle_count(), lit.adaptive_passes_run,
                lit.adaptive_points,

@@ -447,6 +447,7 @@ std::vector<RgbD> build_mesh(const Visibility& vis, const PairTable& pairs, cons
   lit.mesh_method = "discontinuity";
   EventOptions eo;
   eo.trim = options.trim_events;
+  eo.eee = options.eee_events;
   const DiscontinuityBoundaries boundaries = trace_boundaries(s, vis, pairs, eo);
   if (options.adaptive_passes > 0 || budgeted) mopt.stage = "triangulate (pass 1)";
   DiscontinuityMesh dm = mesh_boundaries(s, boundaries, mopt);

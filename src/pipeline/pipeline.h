@@ -36,6 +36,10 @@ struct MeshCommandOptions {
   DirectOptions direct;
   SolverOptions solver;
   bool trim_events = true;
+  /// --eee: trace the EEE surfaces (two occluder edges and a light edge) as
+  /// polylines too. Off by default: on two overlapping occluders they lower
+  /// the penumbra error at equal vertex counts nowhere (see the README).
+  bool eee_events = false;
   /// Adaptive refinement of the discontinuity mesh on lit receivers
   /// (--adaptive N, default 2; 0 turns it off): up to this many passes insert
   /// the centroid of every triangle whose linear interpolation misses the

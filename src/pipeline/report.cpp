@@ -65,7 +65,7 @@ void write_report(const std::string& path, const ReportInput& in) {
                                  {"arrangement_vertices", d.arrangement_vertices},
                                  {"arrangement_faces", d.arrangement_faces},
                                  {"pairs_traced", d.pairs_traced},
-                                 {"eee", "skipped"},
+                                 {"eee", d.eee},
                                  {"eee_candidate_pairs", d.eee_candidate_pairs}};
     j["mesh"] = {{"method", lit->mesh_method}, {"max_edge", lit->max_edge},
                  {"direct", lit->direct_method}, {"adaptive_passes", lit->adaptive_passes_run},
