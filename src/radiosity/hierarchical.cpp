@@ -1647,18 +1647,43 @@ RgbD visible_sum(const Context& c, const Vec3& x, const Vec3& n, std::span<const
   return sum;
 }
 
-/// A term of a display vertex from a leaf within kNearRadii of its radii
-/// (on another polygon: a contact partner, or a corner's), as its gather
-/// took it: what the leaf's linear radiosity sends through the factor, and
-/// the fraction of it that got through. The contact band (resolve_contact_band) takes it
-/// again from the partner's own display mesh.
-struct NearTerm {
-  std::uint32_t vertex;
-  float visibility;
+/// What a display vertex's gather took from the leaves within kNearRadii
+/// of their radii (on another polygon: a contact partner, or a corner's):
+/// each such source and the fraction of its light that got through, and
+/// the gather without them (`base`). The contact band (resolve_contact_band)
+/// takes those terms again from the partner's own display mesh. Kept per
+/// thread in flat arrays, 16 bytes a term (9,842 box polygons hold tens of
+/// millions of them).
+struct NearSource {
   const Node* source;
-  Vec3 x;  // the point gathered at (a millionth of the way into its leaf)
-  RgbD value;
+  float visibility;
 };
+struct NearPoint {
+  std::uint32_t vertex, count;  // its sources: NearTerms::sources[first, first + count)
+  std::size_t first;
+  Vec3 x;     // the point gathered at (a millionth of the way into its leaf)
+  RgbD base;  // the gathered irradiance less the near sources' share of it
+};
+struct NearTerms {
+  std::vector<NearPoint> points;
+  std::vector<NearSource> sources;
+};
+
+/// The terms of the gather at x (of the display vertex `vertex`, which
+/// gathered `total`) from leaves beside it, into `near`.
+void keep_near_terms(const Vec3& x, std::uint32_t vertex, const RgbD& total, std::span<const Term> terms,
+                     std::span<const double> fraction, NearTerms& near) {
+  NearPoint p{vertex, 0, near.sources.size(), x, total};
+  for (std::size_t i = 0; i < terms.size(); ++i) {
+    const Node& s = *terms[i].source;
+    if (!s.leaf() || !(distance(x, s.centroid) < kNearRadii * s.radius)) continue;
+    const float v = float(fraction[i]);
+    p.base -= terms[i].value * double(v);
+    near.sources.push_back({&s, v});
+    ++p.count;
+  }
+  if (p.count > 0) near.points.push_back(p);
+}
 
 /// Indirect irradiance at the point x (normal nrm) in `leaf`, from the
 /// links of the leaf and of its ancestors, with exact point factors. Where
@@ -1667,7 +1692,7 @@ struct NearTerm {
 /// leaf under a box to the point beside it. Terms from leaves beside the
 /// point go to `near` (if given) as the vertex `id`'s.
 RgbD gather_point(const Context& c, const Node& leaf, const Vec3& nrm, Vec3 x, std::uint64_t id,
-                  std::vector<NearTerm>* near = nullptr) {
+                  NearTerms* near = nullptr) {
   // A millionth of the way into the leaf: at a corner or on an edge of the
   // polygon the factor to each source triangle is a one-sided limit whose
   // direction depends on that triangle, and the limits need not sum to the
@@ -1681,12 +1706,7 @@ RgbD gather_point(const Context& c, const Node& leaf, const Vec3& nrm, Vec3 x, s
     for (const Link& l : n->links) add_terms(c, x, nrm, l, terms);
   reuse_weak_visibility(terms, from_clusters);
   const RgbD sum = visible_sum(c, x, nrm, terms, id, fraction);
-  if (near)
-    for (std::size_t i = 0; i < terms.size(); ++i) {
-      const Node& s = *terms[i].source;
-      if (s.leaf() && distance(x, s.centroid) < kNearRadii * s.radius)
-        near->push_back({std::uint32_t(id), float(fraction[i]), &s, x, terms[i].value});
-    }
+  if (near) keep_near_terms(x, std::uint32_t(id), from_clusters + sum, terms, fraction, *near);
   return from_clusters + sum;
 }
 
@@ -1802,7 +1822,7 @@ RgbD interpolate(const std::array<RgbD, 6>& g, std::array<double, 3> b) {
 /// more than 0.002 points, for 40 % more time at 3,001 box polygons.)
 /// Returns the vertices interpolated.
 std::size_t gather_leaf(const Context& c, const Mesh& mesh, const LeafRun& run, std::span<const std::size_t> order,
-                        std::span<const Vec3> at, std::vector<RgbD>& indirect, std::vector<NearTerm>& near) {
+                        std::span<const Vec3> at, std::vector<RgbD>& indirect, NearTerms& near) {
   const Node& leaf = *run.leaf;
   const Vec3& nrm = c.normal(leaf);
   const auto vertices = order.subspan(run.begin, run.end - run.begin);
@@ -1899,7 +1919,7 @@ constexpr int kNearDepth = 2;
 constexpr int kBandPasses = 3;
 
 /// The contact band: the display vertices whose gather took a leaf beside
-/// them (`near`, by vertex) take those terms again from the display mesh's
+/// them (the points of `parts`) take those terms again from the display mesh's
 /// R = rho (direct + indirect) over each such leaf, in Jacobi passes from
 /// the gathered values: each vertex's value is then its gather with those
 /// terms replaced by a linear function of the mesh's R (band_stencil),
@@ -1911,26 +1931,24 @@ constexpr int kBandPasses = 3;
 /// interreflected (MeshingOptions::interreflection), so the partner's mesh
 /// resolves its light there; the cost grows with the vertices beside them.
 void resolve_contact_band(const Context& c, const Mesh& mesh, const std::vector<RgbD>& direct,
-                          std::vector<NearTerm>& near, std::vector<RgbD>& indirect) {
-  if (near.empty()) return;
-  std::stable_sort(near.begin(), near.end(), [](const NearTerm& a, const NearTerm& b) { return a.vertex < b.vertex; });
-  std::vector<std::size_t> starts;
-  for (std::size_t i = 0; i < near.size(); ++i)
-    if (i == 0 || near[i].vertex != near[i - 1].vertex) starts.push_back(i);
-  starts.push_back(near.size());
-  const std::size_t runs = starts.size() - 1;
+                          const std::vector<const NearTerms*>& parts, std::vector<RgbD>& indirect) {
+  std::vector<std::pair<const NearTerms*, const NearPoint*>> points;  // each vertex once, in any order
+  std::size_t terms = 0;
+  for (const NearTerms* part : parts) {
+    for (const NearPoint& p : part->points) points.emplace_back(part, &p);
+    terms += part->sources.size();
+  }
+  if (points.empty()) return;
+  const std::size_t runs = points.size();
   std::vector<std::vector<BandEntry>> rows(runs);
-  std::vector<RgbD> base(runs);
   Progress progress("hierarchical contact band", runs);
   tbb::parallel_for(std::size_t(0), runs, [&](std::size_t r) {
-    const std::size_t v = near[starts[r]].vertex;
-    const Vec3& nrm = c.scene.polygons[std::size_t(mesh.vertex_polygon[v])].normal;
-    base[r] = indirect[v];
+    const auto& [part, p] = points[r];
+    const Vec3& nrm = c.scene.polygons[std::size_t(mesh.vertex_polygon[p->vertex])].normal;
     thread_local RowSum row;
-    for (std::size_t i = starts[r]; i < starts[r + 1]; ++i) {
-      const NearTerm& t = near[i];
-      base[r] -= t.value * double(t.visibility);
-      band_stencil(c, t.x, nrm, *t.source, t.source->corner, kNearDepth, double(t.visibility), row);
+    for (std::size_t i = p->first; i < p->first + p->count; ++i) {
+      const NearSource& t = part->sources[i];
+      band_stencil(c, p->x, nrm, *t.source, t.source->corner, kNearDepth, double(t.visibility), row);
     }
     rows[r] = row.take();
     progress.advance();
@@ -1938,17 +1956,17 @@ void resolve_contact_band(const Context& c, const Mesh& mesh, const std::vector<
   progress.done();
   std::size_t entries = 0;
   for (const auto& row : rows) entries += row.size();
-  log_debug("contact band: {} display vertices, {} terms from leaves beside them, {} weights", runs, near.size(),
+  log_debug("contact band: {} display vertices, {} terms from leaves beside them, {} weights", runs, terms,
             entries);
   std::vector<RgbD> rho(mesh.vertex_count()), reflected(mesh.vertex_count());
   for (std::size_t v = 0; v < rho.size(); ++v) rho[v] = to_double(c.scene.material_of(mesh.vertex_polygon[v]).reflectance);
   for (int pass = 0; pass < kBandPasses; ++pass) {
     for (std::size_t v = 0; v < reflected.size(); ++v) reflected[v] = rho[v] * (direct[v] + indirect[v]);
     tbb::parallel_for(std::size_t(0), runs, [&](std::size_t r) {
-      RgbD value = base[r];
+      RgbD value = points[r].second->base;
       for (const BandEntry& e : rows[r]) value += reflected[e.vertex] * double(e.weight);
       for (int ch = 0; ch < 3; ++ch) value[ch] = std::max(0.0, value[ch]);
-      indirect[near[starts[r]].vertex] = value;
+      indirect[points[r].second->vertex] = value;
     });
   }
 }
@@ -1968,18 +1986,18 @@ std::vector<RgbD> display_gather(const Context& c, const Hierarchy& h, const Mes
   const std::vector<LeafRun> runs = vertices_by_leaf(c, h, mesh, at, order);
   Progress progress("hierarchical display gather", order.size());
   std::atomic<std::size_t> interpolated{0};
-  tbb::enumerable_thread_specific<std::vector<NearTerm>> near;
+  tbb::enumerable_thread_specific<NearTerms> near;
   tbb::parallel_for(std::size_t(0), runs.size(), [&](std::size_t i) {
     interpolated.fetch_add(gather_leaf(c, mesh, runs[i], order, at, indirect, near.local()), std::memory_order_relaxed);
     progress.advance(runs[i].end - runs[i].begin);
   });
   progress.done();
   out.interpolated_vertices = interpolated.load();
-  std::vector<NearTerm> all;
-  for (auto& part : near) all.insert(all.end(), part.begin(), part.end());
+  std::vector<const NearTerms*> parts;
+  for (const NearTerms& part : near) parts.push_back(&part);
   // A count of bounces asked is kept exactly: the band's passes would add
   // bounces to the terms they take again.
-  if (c.opt.bounces < 0) resolve_contact_band(c, mesh, direct, all, indirect);
+  if (c.opt.bounces < 0) resolve_contact_band(c, mesh, direct, parts, indirect);
   return indirect;
 }
 
