@@ -103,8 +103,10 @@ TEST(ContactLight, FootStripsOfABoxMatchThePathTracer) {
   // and the linear elements from the line to the first grading row (5.6 %
   // of the height) under-run the concave profile above it by 13-25 %.
   // 0.040 with the contact band (the line's values within 3 %) and two
-  // finer rows (1.4 % of the height): what remains is the under-run.
-  test::ratchet_at_most("worst foot strip, relative to the path tracer", worst, 0.040, 1.15, 0.02);
+  // finer rows (1.4 % of the height); 0.0225 once the band quarters a near
+  // leaf once instead of twice (the four strips -1.5, -0.1, -1.7, -2.3 %;
+  // the same over three seeds of the links' rays).
+  test::ratchet_at_most("worst foot strip, relative to the path tracer", worst, 0.0225, 1.15, 0.02);
 }
 
 /// The worst departure of a row's mean from the reference's, over the rows

@@ -1907,10 +1907,12 @@ void band_stencil(const Context& c, const Vec3& x, const Vec3& n, const Node& s,
 }
 
 /// The quarterings of a near source leaf (band_stencil), where the point is
-/// near the piece. Deeper cuts did not do better (2, 3, 4: box_on_floor's
-/// foot strips 4.0, 4.4, 4.5 %, the Cornell close-up's worst row 6.9 %
-/// each) for 20 % more time a level.
-constexpr int kNearDepth = 2;
+/// near the piece. One does best against the path tracer: box_on_floor's
+/// worst foot strip 6.9, 2.3, 4.0, 4.4 and 4.5 % at 0, 1, 2, 3 and 4 levels,
+/// the Cornell close-up's worst row 9.1, 7.9, 7.9 % at 0, 1 and 2, the three
+/// 256 x 256 images' worst blocks the same or better at 1 than at 2 (their
+/// mean error to the fifth digit); each level costs four times the last.
+constexpr int kNearDepth = 1;
 
 /// Jacobi passes of the contact band: on both sides of a contact line each
 /// point's light comes mostly from the other side's, a coupling of about
