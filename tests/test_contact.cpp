@@ -105,8 +105,9 @@ TEST(ContactLight, FootStripsOfABoxMatchThePathTracer) {
   // 0.040 with the contact band (the line's values within 3 %) and two
   // finer rows (1.4 % of the height); 0.0225 once the band quarters a near
   // leaf once instead of twice (the four strips -1.5, -0.1, -1.7, -2.3 %;
-  // the same over three seeds of the links' rays).
-  test::ratchet_at_most("worst foot strip, relative to the path tracer", worst, 0.0225, 1.15, 0.02);
+  // the same over three seeds of the links' rays); 0.0191 once it takes the
+  // leaves within three of their radii, not two: the target.
+  EXPECT_LE(worst, 0.02) << "worst foot strip against the path tracer";
 }
 
 /// The worst departure of a row's mean from the reference's, over the rows
@@ -155,10 +156,11 @@ TEST(ContactLight, TheCornellShortBlocksFootAgainstThePathTracer) {
   // and 0.136 with the contact band, which takes the light of leaves beside
   // a point from the partner's display mesh (the band along the line 3-7 %
   // bright). Both figures scatter with the seed of the links' shadow rays
-  // (4 a link): over four seeds 0.064-0.079 and 0.131-0.150, so the
-  // ratchets stand at the top of that range.
-  test::ratchet_at_most("Cornell short block's foot, worst row against the path tracer", row, 0.079, 1.15, 0.05);
-  test::ratchet_at_most("Cornell short block's foot, worst 8 x 8 block against the path tracer", block.relative, 0.150,
+  // (4 a link): over four seeds 0.064-0.079 and 0.131-0.150; with the band
+  // taking the leaves within three of their radii, 0.052-0.055 and
+  // 0.125-0.132. The ratchets stand at the top of that range.
+  test::ratchet_at_most("Cornell short block's foot, worst row against the path tracer", row, 0.055, 1.15, 0.05);
+  test::ratchet_at_most("Cornell short block's foot, worst 8 x 8 block against the path tracer", block.relative, 0.132,
                         1.15, 0.05);
 }
 

@@ -1647,7 +1647,15 @@ RgbD visible_sum(const Context& c, const Vec3& x, const Vec3& n, std::span<const
   return sum;
 }
 
-/// What a display vertex's gather took from the leaves within kNearRadii
+/// Leaves nearer a display vertex than this many of their radii are taken
+/// again by the contact band. Against the path tracer, at 1.5, 2, 3 and 4:
+/// box_on_floor's worst foot strip 2.2, 2.3, 1.9 and 1.9 %, the Cornell
+/// close-up's worst row 12.3, 7.9, 5.4 and 5.4 % (and its scatter over seeds
+/// of the links' rays 6.4-7.9 % at 2, 5.2-5.5 % at 3); at 3,001 box
+/// polygons the band takes 2.1 s and 919 MB at 2, 3.3 s and 1,057 MB at 3.
+constexpr double kBandRadii = 3;
+
+/// What a display vertex's gather took from the leaves within kBandRadii
 /// of their radii (on another polygon: a contact partner, or a corner's):
 /// each such source and the fraction of its light that got through, and
 /// the gather without them (`base`). The contact band (resolve_contact_band)
@@ -1676,7 +1684,7 @@ void keep_near_terms(const Vec3& x, std::uint32_t vertex, const RgbD& total, std
   NearPoint p{vertex, 0, near.sources.size(), x, total};
   for (std::size_t i = 0; i < terms.size(); ++i) {
     const Node& s = *terms[i].source;
-    if (!s.leaf() || !(distance(x, s.centroid) < kNearRadii * s.radius)) continue;
+    if (!s.leaf() || !(distance(x, s.centroid) < kBandRadii * s.radius)) continue;
     const float v = float(fraction[i]);
     p.base -= terms[i].value * double(v);
     near.sources.push_back({&s, v});
