@@ -764,13 +764,6 @@ void refine(Context& c, Node& p, Node& q, PairClass cls) {
   p.links.emplace_back(&q, f, may_block ? kPending : 1.0, may_block);
 }
 
-template <class F>
-void visit(Node& n, F&& f) {
-  f(n);
-  if (!n.leaf())
-    for (auto& k : n.children()) visit(*k, f);
-}
-
 /// R = rho H_direct at the leaves, averaged up: the first bounce alone.
 RgbD reset_to_direct(Node& n) {
   if (n.leaf()) return n.reflected = n.rho * n.direct;
