@@ -510,12 +510,6 @@ Bounds3 beyond_box(const Context& c, const TopoEdge& e) {
   return box;
 }
 
-double distance_to_segment(const Vec3& p, const Vec3& a, const Vec3& b) {
-  const Vec3 d = b - a;
-  const double dd = dot(d, d);
-  return distance(p, dd > 0 ? a + d * std::clamp(dot(p - a, d) / dd, 0.0, 1.0) : a);
-}
-
 /// The trace of one EEE surface between t0 and t1 along the light edge [l0, l1], as a polyline
 /// whose chords stray at most `error` from the conic (each chord split at its middle parameter
 /// until its middle point is that close, 2^10 chords at most), clipped to the receiver.
@@ -524,7 +518,7 @@ void eee_polyline(const Context& c, const std::function<std::optional<EeeLine>(d
   constexpr int kMostSplits = 10;
   const double tm = 0.5 * (t0 + t1);
   const std::optional<EeeLine> m = at(tm);
-  if (m && depth < kMostSplits && (depth == 0 || distance_to_segment(m->x, x0, x1) > error)) {
+  if (m && depth < kMostSplits && (depth == 0 || segment_distance(x0, x1, m->x) > error)) {
     eee_polyline(c, at, t0, x0, tm, m->x, error, depth + 1, out);
     eee_polyline(c, at, tm, m->x, t1, x1, error, depth + 1, out);
     return;

@@ -1,5 +1,6 @@
 // MeshLocator against brute force: the triangle it names holds the point
-// (its barycentric coordinates rebuild it), points off the mesh are refused
+// (its barycentric coordinates rebuild it), also where a mesh graded toward
+// a line crowds its grid's cells, and points off the mesh are refused
 // beyond the tolerance and get a near triangle without one.
 #include <gtest/gtest.h>
 
@@ -8,6 +9,7 @@
 
 #include "geometry/mesh.h"
 #include "geometry/mesh_locator.h"
+#include "support/meshes.h"
 #include "util/random.h"
 
 namespace penumbra {
@@ -53,6 +55,38 @@ TEST(MeshLocator, LocatedTriangleHoldsThePoint) {
     }
     EXPECT_LT(distance(rebuilt, p), 1e-12) << p;
     EXPECT_LE(h.outside, 1e-12);
+  }
+}
+
+TEST(MeshLocator, CrowdedCellsOfAGradedMeshStillFindTheTriangle) {
+  // Rows at 2^-j down to 1e-6 beside y = 0: the top grid's cells along the
+  // line hold hundreds of triangles, so they get finer grids of their own.
+  // Points at every scale beside the line must land in a triangle holding
+  // them, as a scan of all the triangles finds, with no tolerance given (as
+  // the solver asks: the nearest triangle of the finest cell, no fallback
+  // to a wider search).
+  const Mesh m = test::graded_square();
+  std::vector<int> all(m.triangle_count());
+  for (std::size_t t = 0; t < all.size(); ++t) all[t] = int(t);
+  const MeshLocator locator(m, Frame::from_normal({0, 0, 0}, {0, 0, 1}), all);
+  auto holds = [&](int t, const Vec3& p) {
+    const auto& f = m.triangles[std::size_t(t)];
+    const Vec3 &a = m.positions[std::size_t(f[0])], &b = m.positions[std::size_t(f[1])], &c = m.positions[std::size_t(f[2])];
+    const double s = 1e-12;
+    return cross(Vec2{b.x - a.x, b.y - a.y}, Vec2{p.x - a.x, p.y - a.y}) >= -s &&
+           cross(Vec2{c.x - b.x, c.y - b.y}, Vec2{p.x - b.x, p.y - b.y}) >= -s &&
+           cross(Vec2{a.x - c.x, a.y - c.y}, Vec2{p.x - c.x, p.y - c.y}) >= -s;
+  };
+  Rng rng(13);
+  for (int k = 0; k < 4000; ++k) {
+    const Vec3 p{rng.uniform(), std::ldexp(rng.uniform(), -int(rng.uniform() * 21)), 0};
+    const MeshLocator::Hit h = locator.locate(p, HUGE_VAL);
+    ASSERT_GE(h.triangle, 0) << p;
+    EXPECT_TRUE(holds(h.triangle, p)) << p << " in triangle " << h.triangle;
+    int scanned = -1;
+    for (std::size_t t = 0; t < m.triangle_count() && scanned < 0; ++t)
+      if (holds(int(t), p)) scanned = int(t);
+    EXPECT_GE(scanned, 0) << p;
   }
 }
 

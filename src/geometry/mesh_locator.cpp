@@ -43,9 +43,13 @@ MeshLocator::Hit MeshLocator::locate(const Vec3& p, double tol) const {
     const double out = outside(tris_[k], x);
     if (out < best.outside) best.outside = out, best.triangle = int(k);
   };
-  for (std::size_t k : finest_items(x)) consider(k);
-  if (best.outside > tol && !grids_.empty())  // nothing near in the finest cell: the top cell's
-    for (std::size_t k : grids_[0].cell_items(grids_[0].cell(x))) consider(k);
+  const std::span<const std::uint32_t> finest = finest_items(x);
+  for (std::size_t k : finest) consider(k);
+  if (best.outside > tol && !grids_.empty()) {  // nothing near in the finest cell: the top cell's
+    const std::span<const std::uint32_t> top = grids_[0].cell_items(grids_[0].cell(x));
+    if (top.data() != finest.data())
+      for (std::size_t k : top) consider(k);
+  }
   if (best.outside > tol)  // a rounding gap at a cell's edge: look at all of them
     for (std::size_t k = 0; k < tris_.size(); ++k) consider(k);
   if (best.triangle < 0 || best.outside > tol) return {};

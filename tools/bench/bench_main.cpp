@@ -3,7 +3,6 @@
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
-#include <cmath>
 #include <vector>
 
 #include <tbb/global_control.h>
@@ -16,6 +15,7 @@
 #include "pipeline/pipeline.h"
 #include "radiosity/form_factor.h"
 #include "scene/obj_loader.h"
+#include "support/meshes.h"
 #include "support/scene_builder.h"
 #include "util/log.h"
 #include "util/random.h"
@@ -257,32 +257,10 @@ void BM_CornellFullPipeline(benchmark::State& state) {
 }
 BENCHMARK(BM_CornellFullPipeline)->UseRealTime()->Unit(benchmark::kSecond)->Iterations(3);
 
-/// A unit square meshed like a floor graded toward a contact line at y = 0:
-/// 256 columns, rows at y = 2^-j (j = 0 ... 20) and 0, two triangles a cell,
-/// so that the few top-level cells along the line hold most of them.
-Mesh graded_square() {
-  Mesh m;
-  std::vector<double> ys{0};
-  for (int j = 20; j >= 0; --j) ys.push_back(std::ldexp(1.0, -j));
-  const int cols = 256;
-  for (double y : ys)
-    for (int i = 0; i <= cols; ++i) m.positions.push_back({double(i) / cols, y, 0});
-  const int w = cols + 1;
-  for (int r = 0; r + 1 < int(ys.size()); ++r)
-    for (int i = 0; i < cols; ++i) {
-      const int a = r * w + i, b = a + 1, c = a + w, d = c + 1;
-      m.triangles.push_back({a, b, d});
-      m.triangles.push_back({a, d, c});
-    }
-  m.triangle_polygon.assign(m.triangles.size(), 0);
-  m.vertex_polygon.assign(m.positions.size(), 0);
-  return m;
-}
-
 /// Point location on the graded square: Arg 0, points uniform over it;
 /// Arg 1, points within 1e-3 of the line, where the triangles crowd.
 void BM_MeshLocatorGraded(benchmark::State& state) {
-  static const Mesh mesh = graded_square();
+  static const Mesh mesh = test::graded_square();
   std::vector<int> tris(mesh.triangle_count());
   for (std::size_t t = 0; t < tris.size(); ++t) tris[t] = int(t);
   const MeshLocator locator(mesh, Frame::from_normal({0, 0, 0}, {0, 0, 1}), tris);
