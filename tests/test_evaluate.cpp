@@ -199,7 +199,9 @@ TEST(VertexBudget, ToleranceIsMetAsMeasured) {
 /// README's table): the budgeted discontinuity mesh against a uniform mesh
 /// given the same budget, both exact at their vertices, at the same 20,000
 /// seeded points; the factors measured when the budget's refinement became
-/// edge midpoints and centroids after the angle refinement.
+/// edge midpoints and centroids after the angle refinement (box_on_floor's
+/// and cornell_box's again when a pass's points were capped at a fifth of
+/// the mesh's vertices).
 struct BudgetScene {
   const char* name;
   std::size_t vertices;
@@ -207,9 +209,9 @@ struct BudgetScene {
 };
 
 const BudgetScene kBudgetScenes[] = {
-    {"box_on_floor", 3035, 5.85, 12.9},   {"parallel_occluder", 889, 3.88, 6.16},
+    {"box_on_floor", 3035, 6.23, 13.8},   {"parallel_occluder", 889, 3.88, 6.16},
     {"rotated_triangle", 1186, 2.34, 2.79}, {"two_occluders", 2007, 2.74, 2.66},
-    {"square_light_floating_square", 1720, 1.92, 1.89}, {"cornell_box", 7736, 6.09, 8.50},
+    {"square_light_floating_square", 1720, 1.92, 1.89}, {"cornell_box", 7736, 6.76, 8.59},
     {"table_room", 5258, 5.14, 46.4}};
 
 void PrintTo(const BudgetScene& b, std::ostream* os) { *os << b.name << ", " << b.vertices << " vertices"; }

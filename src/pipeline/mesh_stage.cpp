@@ -7,6 +7,7 @@
 #include <array>
 #include <cstdint>
 #include <cmath>
+#include <limits>
 #include <numeric>
 
 #include "meshing/mesher.h"
@@ -34,6 +35,15 @@ constexpr double kMaxElements = 2e7;
 /// leave 0.6^12, 0.2 %, of a budget unspent.
 constexpr int kBudgetPasses = 12;
 constexpr double kPassShare = 0.4;
+/// Nor may a pass add more points than a fifth of the mesh's vertices:
+/// toward a tolerance alone the 1/N model asks for far more points than the
+/// worst-first order needs (box_on_floor: 208 points took the estimate from
+/// 0.0044 to 0.0019 where the model asked for 699), and one large pass put
+/// them all by the coarse first estimate. Measured on four shadow scenes at
+/// --mesh-tolerance 0.001: L1 error x vertices 7-30 % lower with 0.2 than
+/// without (0.1: the same within 2 %, in more passes; at 0.0015, 0.35 was
+/// 7-16 % worse); under a budget -11 % to +1 %.
+constexpr double kPassGrowth = 0.2;
 /// The base mesh's share of a budget (boundaries and size-driven refinement;
 /// the error-driven points spend the rest): 0.35 measured best of 0.25,
 /// 0.35 and 0.5 on the same scenes.
@@ -352,6 +362,18 @@ std::size_t mesh_with(const Context& c, const DiscontinuityBoundaries& boundarie
   return 0;
 }
 
+/// The points a pass may add: kPassShare of the vertices still to spend,
+/// over the vertices a point adds, and at most kPassGrowth of the mesh's
+/// vertices. Still to spend: under a budget, what is left of it; toward a
+/// tolerance T, what an optimal linear mesh would still need (its L1 error
+/// goes as 1/N, so from error E at N vertices it needs N (E / T - 1) more).
+std::size_t pass_limit(const MeshCommandOptions& options, std::size_t v, double error, double per_point) {
+  double left = std::numeric_limits<double>::infinity();
+  if (options.vertex_budget > 0) left = double(options.vertex_budget - std::min(options.vertex_budget, v));
+  if (options.mesh_tolerance > 0) left = std::min(left, double(v) * std::max(error / options.mesh_tolerance - 1, 0.0));
+  return std::size_t(std::min(kPassGrowth * double(v), kPassShare * left / per_point));
+}
+
 /// --vertices N and --mesh-tolerance T: passes of worst-first refinement
 /// until the budget is spent, the estimate reaches T, or kBudgetPasses.
 void refine_to_budget(const Context& c, const DiscontinuityBoundaries& boundaries, const MeshCommandOptions& options,
@@ -366,8 +388,7 @@ void refine_to_budget(const Context& c, const DiscontinuityBoundaries& boundarie
     const bool met = options.mesh_tolerance > 0 && e.relative() <= options.mesh_tolerance;
     const bool spent = budget > 0 && double(v) >= 0.98 * double(budget);
     if (pass == passes || met || spent) break;
-    const std::size_t limit =
-        budget > 0 ? std::size_t(kPassShare * double(budget - std::min(budget, v)) / per_point) : e.samples.size();
+    const std::size_t limit = pass_limit(options, v, e.relative(), per_point);
     const std::size_t added = mesh_with(c, boundaries, e, worst_first(e, dm.mesh.triangle_count(), limit, options.mesh_tolerance), budget, mopt, dm);
     log_info("refinement pass {}: estimated direct-light error {:.4f}; {} points added worst first ({} vertices)",
              pass + 1, e.relative(), added, dm.mesh.vertex_count());
