@@ -1653,10 +1653,10 @@ constexpr double kBandRadii = 3;
 /// each such source and the fraction of its light that got through, and
 /// the gather without them (`base`). The contact band (resolve_contact_band)
 /// takes those terms again from the partner's own display mesh. Kept per
-/// thread in flat arrays, 16 bytes a term (9,842 box polygons hold tens of
-/// millions of them).
+/// thread in flat arrays, 8 bytes a term, the source by its index
+/// (Node::id): 9,842 box polygons hold 33 million of them.
 struct NearSource {
-  const Node* source;
+  std::uint32_t source;
   float visibility;
 };
 struct NearPoint {
@@ -1680,7 +1680,7 @@ void keep_near_terms(const Vec3& x, std::uint32_t vertex, const RgbD& total, std
     if (!s.leaf() || !(distance(x, s.centroid) < kBandRadii * s.radius)) continue;
     const float v = float(fraction[i]);
     p.base -= terms[i].value * double(v);
-    near.sources.push_back({&s, v});
+    near.sources.push_back({s.id, v});
     ++p.count;
   }
   if (p.count > 0) near.points.push_back(p);
@@ -1933,8 +1933,8 @@ constexpr int kBandPasses = 3;
 /// display mesh is graded toward every concave junction where light is
 /// interreflected (MeshingOptions::interreflection), so the partner's mesh
 /// resolves its light there; the cost grows with the vertices beside them.
-void resolve_contact_band(const Context& c, const Mesh& mesh, const std::vector<RgbD>& direct,
-                          const std::vector<const NearTerms*>& parts, std::vector<RgbD>& indirect) {
+void resolve_contact_band(const Context& c, const Hierarchy& h, const Mesh& mesh, const std::vector<RgbD>& direct,
+                          const std::vector<NearTerms*>& parts, std::vector<RgbD>& indirect) {
   std::vector<std::pair<const NearTerms*, const NearPoint*>> points;  // each vertex once, in any order
   std::size_t terms = 0;
   for (const NearTerms* part : parts) {
@@ -1951,12 +1951,14 @@ void resolve_contact_band(const Context& c, const Mesh& mesh, const std::vector<
     thread_local RowSum row;
     for (std::size_t i = p->first; i < p->first + p->count; ++i) {
       const NearSource& t = part->sources[i];
-      band_stencil(c, p->x, nrm, *t.source, t.source->corner, kNearDepth, double(t.visibility), row);
+      const Node& source = *h.all[t.source];
+      band_stencil(c, p->x, nrm, source, source.corner, kNearDepth, double(t.visibility), row);
     }
     rows[r] = row.take();
     progress.advance();
   });
   progress.done();
+  for (NearTerms* part : parts) std::vector<NearSource>().swap(part->sources);  // the rows hold them now
   std::size_t entries = 0;
   for (const auto& row : rows) entries += row.size();
   log_debug("contact band: {} display vertices, {} terms from leaves beside them, {} weights", runs, terms,
@@ -1996,11 +1998,11 @@ std::vector<RgbD> display_gather(const Context& c, const Hierarchy& h, const Mes
   });
   progress.done();
   out.interpolated_vertices = interpolated.load();
-  std::vector<const NearTerms*> parts;
-  for (const NearTerms& part : near) parts.push_back(&part);
+  std::vector<NearTerms*> parts;
+  for (NearTerms& part : near) parts.push_back(&part);
   // A count of bounces asked is kept exactly: the band's passes would add
   // bounces to the terms they take again.
-  if (c.opt.bounces < 0) resolve_contact_band(c, mesh, direct, parts, indirect);
+  if (c.opt.bounces < 0) resolve_contact_band(c, h, mesh, direct, parts, indirect);
   return indirect;
 }
 
@@ -2015,6 +2017,16 @@ void write_radiosity(const Scene& scene, Mesh& mesh, const std::vector<RgbD>& di
     if (!b.finite()) throw RunError(fmt::format("non-finite radiosity at vertex {}", v));
     mesh.radiosity[v] = to_float(b);
   }
+}
+
+/// The leaves' flattened links serve the sweeps and the energy account
+/// alone: freed before the display gather, whose vertices gather through
+/// the links themselves (9,842 box polygons: 600 MB).
+void release_leaf_links(Hierarchy& h) {
+  tbb::parallel_for(std::size_t(0), h.leaves.size(), [&](std::size_t i) {
+    std::vector<FlatLink>().swap(h.leaves[i]->flat);
+    std::vector<SlopedLink>().swap(h.leaves[i]->sloped);
+  });
 }
 
 /// Energy: what the leaves absorb; what escapes is the direct light that
@@ -2073,10 +2085,11 @@ SolveResult solve_hierarchical(const Scene& scene, Mesh& mesh, const Visibility&
   }
   out.residual = power > 0 && rounds > 0 ? residual / power : 0.0;
 
+  account_energy(c, h, out);
+  release_leaf_links(h);
   std::vector<RgbD> indirect =
       rounds > 0 ? display_gather(c, h, mesh, direct_vertex, out) : std::vector<RgbD>(mesh.vertex_count());
   write_radiosity(scene, mesh, direct_vertex, indirect);
-  account_energy(c, h, out);
   out.nodes = c.nodes.load();
   out.rays = vis.rays_cast() - rays0;
   return out;
