@@ -4,7 +4,7 @@
 # nice priority. Options are passed on: --quick, --scenes a,b, --threads N,
 # --ref-spp N, --points N, --exe PATH, --out DIR, --keep.
 #   bash tools/study.sh --quick          # smoke run, a few points per curve
-#   bash tools/study.sh                  # the full sweeps (about 25 min on 2 cores)
+#   bash tools/study.sh                  # the full sweeps (about 7 min on 2 cores)
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 # apt installs matplotlib for Debian's own python, which a pyenv or venv
