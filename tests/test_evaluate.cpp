@@ -195,6 +195,26 @@ TEST(VertexBudget, ToleranceIsMetAsMeasured) {
     }
 }
 
+/// What a tolerance costs: the measured L1 error times the vertices spent to
+/// meet --mesh-tolerance 0.001 on box_on_floor, against the exact direct
+/// light. With every point a pass asked for added at once, 4,315 vertices
+/// and L1 0.00057 (2.47 at these 20,000 points); with a pass capped at a
+/// fifth of the mesh's vertices, 3,165 and 0.00065 (2.03). A budget of the
+/// same vertices does 1.24 (its coarser base mesh): the target.
+TEST(VertexBudget, ToleranceSpendsItsVerticesWhereTheErrorIs) {
+  const Scene s = load_obj(test::source_path("scenes/box_on_floor.obj"));
+  TempDir dir;
+  MeshCommandOptions o;
+  o.mesh_tolerance = 0.001;
+  o.solver.bounces = 0;
+  const LitScene lit = run_mesh_stage(s, o);
+  write_ply(dir.file("t.ply"), lit.mesh, polygon_obj_faces(lit.scene));
+  const Evaluation e = evaluate_lit_mesh(s, read_ply(dir.file("t.ply")), "t.ply", points(20000));
+  EXPECT_LE(e.overall.l1, 2 * o.mesh_tolerance);
+  test::ratchet_at_most("box_on_floor, --mesh-tolerance 0.001: measured L1 x vertices",
+                        e.overall.l1 * double(lit.mesh.vertex_count()), 2.03, 1.1, 1.24);
+}
+
 /// The shadow scenes of scenes/ at their default meshes' vertex counts (the
 /// README's table): the budgeted discontinuity mesh against a uniform mesh
 /// given the same budget, both exact at their vertices, at the same 20,000

@@ -364,9 +364,10 @@ std::size_t mesh_with(const Context& c, const DiscontinuityBoundaries& boundarie
 
 /// The points a pass may add: kPassShare of the vertices still to spend,
 /// over the vertices a point adds, and at most kPassGrowth of the mesh's
-/// vertices (one at least, for a mesh of a few). Still to spend: under a budget, what is left of it; toward a
-/// tolerance T, what an optimal linear mesh would still need (its L1 error
-/// goes as 1/N, so from error E at N vertices it needs N (E / T - 1) more).
+/// vertices (one at least, for a mesh of a few). Still to spend: under a
+/// budget, what is left of it; toward a tolerance T, what an optimal linear
+/// mesh would still need (its L1 error goes as 1/N, so from error E at N
+/// vertices it needs N (E / T - 1) more).
 std::size_t pass_limit(const MeshCommandOptions& options, std::size_t v, double error, double per_point) {
   double left = std::numeric_limits<double>::infinity();
   if (options.vertex_budget > 0) left = double(options.vertex_budget - std::min(options.vertex_budget, v));
